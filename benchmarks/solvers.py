@@ -2,7 +2,11 @@
 
 Run: ``make bench`` or ``.venv/bin/python benchmarks/solvers.py``.  Prints figures
 measured in this one run; targets (2-core machine): static <= 40 us and dynamic
-<= 200 us per equilibrium per core, both >= 100x faster than naive.
+<= 200 us per equilibrium per core, both >= 100x faster than naive.  The batched
+rows are the best of five repeats on warm models; the one-off cost of preparing a
+model (compiling it, and for the dynamic solver measuring its stiffness and
+choosing its damping and step) is printed separately, with what it adds per
+equilibrium when a model serves 256 patterns.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from jawlab.dynamic import DynamicOptions, dynamic_model
 from jawlab.params import default_params
 from jawlab.patterns import activations
 from jawlab.solvers import solve_many
+from jawlab.static import residual_model
 
 
 def naive(
@@ -28,7 +33,7 @@ def naive(
     springs' sideways modes ring); ``tuned=True`` uses the dynamic solver's copy
     with its settling damping and time step, to separate batching from tuning.
     """
-    m = dynamic_model(jaw, options) if tuned else mujoco.MjModel.from_xml_string(jaw.xml)
+    m = dynamic_model(jaw) if tuned else mujoco.MjModel.from_xml_string(jaw.xml)
     d = mujoco.MjData(m)
     out = []
     for a in activation:
@@ -61,13 +66,23 @@ def timed(fn, *args, repeat: int = 3, **kwargs) -> float:
 def main() -> None:
     params = default_params()
     cores = default_threads()
-    jaws = [CompiledJaw(params, t) for t in params.teeth]
     a = activations()
+    t = time.perf_counter()
+    jaws = [CompiledJaw(params, tooth) for tooth in params.teeth]
+    t_compile = (time.perf_counter() - t) / len(jaws)
+    t = time.perf_counter()
+    for jaw in jaws:
+        residual_model(jaw)
+    t_static_setup = (time.perf_counter() - t) / len(jaws)
+    t = time.perf_counter()
+    for jaw in jaws:
+        dynamic_model(jaw)
+    t_dynamic_setup = (time.perf_counter() - t) / len(jaws)
     n = len(jaws) * len(a)
-    solve_many(jaws, a, solver="static")  # warm caches (compiled solver copies)
+    solve_many(jaws, a, solver="static")  # warm up (thread pools, numba's cache)
     solve_many(jaws, a, solver="dynamic")
-    t_static = timed(solve_many, jaws, a, solver="static")
-    t_dynamic = timed(solve_many, jaws, a, solver="dynamic")
+    t_static = timed(solve_many, jaws, a, solver="static", repeat=5)
+    t_dynamic = timed(solve_many, jaws, a, solver="dynamic", repeat=5)
     sample = a[::32]
     # The naive loops run on one core; extrapolate their time per equilibrium to n.
     t_naive = timed(naive, jaws[5], sample, DynamicOptions(), repeat=1) / len(sample) * n
@@ -85,6 +100,11 @@ def main() -> None:
         speedup = (t_naive / n * 1e6) / per_core
         print(f"{name:<26}{t:>9.3f}{n / t:>10.0f}{per_core:>12.1f}{speedup:>19.0f}x")
     print(f"(naive rows: {len(sample)} patterns at M1 on one core, extrapolated to {n})")
+    per = len(a)
+    print(f"one-off per model: compile {t_compile * 1e3:.1f} ms; static copy "
+          f"{t_static_setup * 1e3:.1f} ms (+{t_static_setup / per * 1e6:.0f} us/eq over {per}); "
+          f"dynamic copy incl. stiffness and schedule {t_dynamic_setup * 1e3:.1f} ms "
+          f"(+{t_dynamic_setup / per * 1e6:.0f} us/eq)")
 
 
 if __name__ == "__main__":

@@ -1,19 +1,19 @@
 """Dynamic solver: ramp the muscles up and let the mandible settle, as the paper did in ADAMS.
 
 The activations rise linearly from zero over ``ramp_time`` and are then held;
-MuJoCo integrates the motion (``implicitfast``) until every case has settled:
-speed below ``speed_tol`` and the residual generalised force below
-``force_tol``/``moment_tol``.  A case that has not settled by ``max_time`` is an
-error, never a number.
+MuJoCo integrates the motion until every case has settled: speed below
+``speed_tol`` and the residual generalised force below ``force_tol``/``moment_tol``.
+The residual is read off the motion (one step with implicit damping obeys
+``(M + h D)(v+ - v)/h = f(q) - D v``), so checking costs no extra evaluation.  A
+case that has not settled by ``max_time`` is an error, never a number.
 
-Why extra damping: MuJoCo's tendon damping acts only along each tendon, so the
-sideways modes of the zero-rest-length springs would ring for seconds.  The
-solver's copy of the model adds damping on the free joint's six degrees of
-freedom.  Damping vanishes at rest, so the equilibrium does not move; its six
-values are chosen so that the linearised unloaded jaw (springs' stiffness, the
-mandible's mass) decays as fast as a diagonal damping allows (the largest real
-part of its eigenvalues is minimised).  Critical damping of each degree of
-freedom on its own would overdamp the coupled modes and settle four times slower.
+Why the damping and step are the solver's own: MuJoCo's tendon damping acts only
+along each tendon, so the sideways modes of the zero-rest-length springs would
+ring for seconds.  The solver's copy of the model moves all damping onto the free
+joint's six degrees of freedom.  Damping vanishes at rest and the time step is a
+numerical choice, so neither moves the equilibrium; they are chosen together
+(:func:`settling_schedule`) so that the linearised jaw, under loads from idle to
+all muscles, shrinks its slowest mode the most per step.
 """
 
 from __future__ import annotations
@@ -26,62 +26,109 @@ import mujoco.rollout
 import numpy as np
 from scipy.optimize import minimize
 
-from .compiled import CompiledJaw, default_threads, unloaded_stiffness
+from .compiled import CompiledJaw, default_threads
 from .equilibrium import Equilibria, NotSettledError
-from .static import ResidualEvaluator, _check_activation, equilibria_from
+from .patterns import activations
+from .static import ResidualEvaluator, _check_activation, equilibria_from, rest_stiffness
+
+#: m; turns rotation speeds and moments into the scale of the jaw (its lever arms).
+_LEVER_ARM = 0.05
 
 
 @dataclass(frozen=True)
 class DynamicOptions:
     ramp_time: float = 0.01  # s, linear rise of the activations
-    first_check: float = 0.03  # s simulated before the first settling check
-    chunk_time: float = 0.005  # s simulated between later checks
+    first_check: float = 0.02  # s simulated before the first settling check
+    chunk_time: float = 0.002  # s simulated between later checks
     max_time: float = 2.0  # s; unsettled after this is an error
-    steps_per_period: float = 4.0  # time step = shortest natural period / this
     force_tol: float = 1e-3  # N, residual force on the mandible
-    moment_tol: float = 1e-5  # N m, residual moment about the centre of mass
-    speed_tol: float = 1e-5  # m/s at the centre of mass (and rad/s x 0.05 m for rotation)
+    moment_tol: float = 5e-5  # N m, residual moment about the centre of mass (force_tol x 5 cm)
+    speed_tol: float = 1e-5  # m/s at the centre of mass (and rad/s x 5 cm for rotation)
     batch: int = 4096  # cases per rollout call (bounds memory: batch x steps x state)
 
 
-def dynamic_model(jaw: CompiledJaw, options: DynamicOptions) -> mujoco.MjModel:
-    """The jaw's model with settling damping and a stable time step (cached on the jaw)."""
-    key = ("dynamic_model", options.steps_per_period)
-    if key in jaw.cache:
-        return jaw.cache[key]
+#: Patterns whose stiffness the settling schedule is designed on: every 32nd of the
+#: 256 (idle first) and all muscles at once, spanning light to full load.
+SCHEDULE_PATTERNS = tuple(range(0, 256, 32)) + (255,)
+
+
+def dynamic_model(jaw: CompiledJaw) -> mujoco.MjModel:
+    """The jaw's model with its settling damping and time step (cached on the jaw)."""
+    if "dynamic_model" in jaw.cache:
+        return jaw.cache["dynamic_model"]
     m = jaw.solver_copy()
-    stiffness = unloaded_stiffness(jaw.params, jaw.tooth)
-    mass = jaw.mass_diag
-    m.dof_damping[:] = settling_damping(stiffness, mass)
-    scaled = stiffness / np.sqrt(np.outer(mass, mass))
-    omega_max = float(np.sqrt(np.linalg.eigvalsh(scaled).max()))
-    m.opt.timestep = 2.0 * np.pi / omega_max / options.steps_per_period
-    m.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    jaw.cache[key] = m
+    stiffness = rest_stiffness([jaw], activations()[list(SCHEDULE_PATTERNS)])[0]
+    damping, timestep = settling_schedule(stiffness, jaw.mass_diag)
+    m.dof_damping[:] = damping
+    m.opt.timestep = timestep
+    # The free-joint damping settles every direction; the springs' own damping (along
+    # each tendon only) would only make the force read off the motion inexact.
+    m.tendon_damping[:] = 0.0
+    # With no tendon damping and constant-force actuators, Euler's implicit joint
+    # damping is the whole of implicitfast's velocity derivative, at less cost.
+    m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    # Spring-end sensors are read once, at the settled pose (see solve_dynamic_many).
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
+    jaw.cache["dynamic_model"] = m
     return m
 
 
-def _spectral_abscissa(log_damping: np.ndarray, stiffness: np.ndarray, mass: np.ndarray) -> float:
-    n = mass.size
-    a = np.block([
-        [np.zeros((n, n)), np.eye(n)],
-        [-stiffness / mass[:, None], -np.diag(np.exp(log_damping) / mass)],
-    ])
-    return float(np.linalg.eigvals(a).real.max())
+def step_map(stiffness: np.ndarray, mass: np.ndarray, damping: np.ndarray,
+             timestep: float) -> np.ndarray:
+    """Matrices (..., 12, 12) that advance ``(x, v)`` by one MuJoCo step of the
+    linearised jaw ``M x'' + D x' + K x = 0``, for a stack of stiffnesses (..., 6, 6).
 
-
-def settling_damping(stiffness: np.ndarray, mass: np.ndarray) -> np.ndarray:
-    """Diagonal damping (N s/m, N m s/rad) that makes ``M x'' + D x' + K x = 0`` decay fastest.
-
-    Starts from half the per-degree-of-freedom critical damping and minimises the
-    spectral abscissa by Nelder-Mead (deterministic; ~10 ms).
+    The step (Euler with implicit joint damping) is ``v+ = v + h (M + h D)^-1 (-K x - D v)``,
+    ``x+ = x + h v+``: damping implicit, springs explicit; M and D are diagonal.
     """
-    start = np.log(np.sqrt(np.diag(stiffness) * mass))  # half of critical, 2 sqrt(k m)
-    best = minimize(
-        _spectral_abscissa, start, args=(stiffness, mass), method="Nelder-Mead",
-        options={"maxiter": 600, "xatol": 1e-3, "fatol": 1e-2},
-    )
-    return np.exp(best.x)
+    n = mass.size
+    gain = 1.0 / (mass + timestep * damping)
+    dv_dx = -timestep * gain[:, None] * stiffness
+    dv_dv = np.broadcast_to(np.diag(1.0 - timestep * gain * damping), dv_dx.shape)
+    eye = np.broadcast_to(np.eye(n), dv_dx.shape)
+    top = np.concatenate([eye + timestep * dv_dx, timestep * dv_dv], axis=-1)
+    return np.concatenate([top, np.concatenate([dv_dx, dv_dv], axis=-1)], axis=-2)
+
+
+def steps_per_decade(stiffness, mass, damping, timestep) -> np.ndarray:
+    """Steps for the slowest mode of :func:`step_map` to shrink tenfold, per stiffness
+    (inf where the step is unstable)."""
+    radius = np.abs(np.linalg.eigvals(step_map(stiffness, mass, damping, timestep))).max(axis=-1)
+    with np.errstate(divide="ignore"):
+        return np.where(radius < 1.0, np.log(10.0) / -np.log(np.minimum(radius, 1.0)), np.inf)
+
+
+def settling_schedule(stiffness: np.ndarray, mass: np.ndarray) -> tuple[np.ndarray, float]:
+    """Free-joint damping (N s/m, N m s/rad) and time step (s) that settle the jaw in
+    few steps under every load in ``stiffness`` (k, 6, 6); the first is the lightest.
+
+    Three numbers are chosen: the damping of the translations and of the rotations
+    as fractions of each degree of freedom's critical damping ``2 sqrt(K_ii m_i)``
+    (from the first stiffness), and the step as radians of its fastest natural
+    frequency.  They minimise the worst :func:`steps_per_decade` over the loads, by
+    Nelder-Mead from half-critical damping and two radians per step (deterministic).
+    Designing on one load alone finds a sharp optimum whose neighbours, i.e. the
+    other patterns and parameter sets, settle slowly or not at all; three numbers
+    and a worst case over light-to-full loads keep it broad.
+    """
+    stiffness = np.asarray(stiffness, dtype=np.float64)
+    mass = np.asarray(mass, dtype=np.float64)
+    light = stiffness[0]
+    critical = 2.0 * np.sqrt(np.clip(np.diag(light), 0.0, None) * mass)
+    omega_max = float(np.sqrt(np.linalg.eigvalsh(light / np.sqrt(np.outer(mass, mass))).max()))
+
+    def schedule(x: np.ndarray) -> tuple[np.ndarray, float]:
+        ratio = np.repeat(np.exp(x[:2]), 3)
+        return critical * ratio, float(np.exp(x[2]) / omega_max)
+
+    def cost(x: np.ndarray) -> float:
+        return float(min(steps_per_decade(stiffness, mass, *schedule(x)).max(), 1e3))
+
+    best = minimize(cost, np.log([0.5, 0.5, 2.0]), method="Nelder-Mead",
+                    options={"maxiter": 600, "xatol": 1e-2, "fatol": 1e-2})
+    if not best.fun < 1e3:
+        raise NotSettledError("dynamic solver: no stable settling schedule for this jaw")
+    return schedule(best.x)
 
 
 def _ramp(activation: np.ndarray, t0: np.ndarray, nstep: int, dt, ramp: float) -> np.ndarray:
@@ -102,7 +149,7 @@ def solve_dynamic_many(
         return []
     activation = _check_activation(activation, jaws[0].model.nu)
     threads = default_threads() if threads is None else threads
-    models = [dynamic_model(j, options) for j in jaws]
+    models = [dynamic_model(j) for j in jaws]
     n = activation.shape[0]
     acts = np.tile(activation, (len(jaws), 1))
     which = np.repeat(np.arange(len(jaws)), n)
@@ -113,10 +160,22 @@ def solve_dynamic_many(
         with ResidualEvaluator(jaws, threads) as residual:
             for start in range(0, acts.shape[0], options.batch):
                 sl = slice(start, min(start + options.batch, acts.shape[0]))
-                qpos[sl] = _settle(jaws, models, pool, data, residual, acts[sl], which[sl], options)
-            _, sensors = residual(qpos, acts, which)
+                qpos[sl] = _settle(jaws, models, pool, data, acts[sl], which[sl], options)
+            g, sensors = residual(qpos, acts, which)
     finally:
         pool.close()
+    # The settling check read the force off the motion; MuJoCo's own residual at the
+    # returned poses must agree (it is exact up to a Coriolis term ~1e-11 N m here).
+    f = g * np.stack([j.mass_diag for j in jaws])[which]
+    slack = 1.01
+    bad = (np.linalg.norm(f[:, :3], axis=1) > slack * options.force_tol) | (
+        np.linalg.norm(f[:, 3:], axis=1) > slack * options.moment_tol)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise NotSettledError(
+            f"dynamic solver: {int(bad.sum())} of {len(bad)} cases settled by their motion "
+            f"but not by MuJoCo's residual (e.g. tooth {jaws[which[k]].tooth}, "
+            f"activation {acts[k].tolist()})")
     return [
         equilibria_from(jaw, "dynamic", activation, qpos[i * n : (i + 1) * n],
                         sensors[i * n : (i + 1) * n])
@@ -124,20 +183,39 @@ def solve_dynamic_many(
     ]
 
 
-def _settle(jaws, models, pool, data, residual, activation, which, options) -> np.ndarray:
+def _residual_from_step(before, after, dt, mass, damping, qvel_slice):
+    """Net force and moment (N, N m) at the pose of ``before``, read off one step's change
+    of velocity: MuJoCo's step with implicit damping is ``(M + h D)(v+ - v) / h = f(q) - D v``
+    with ``f`` the spring, muscle and gravity forces, so ``f(q) = (M + h D) a + D v``.
+
+    Exact for this model (M is constant in the centre-of-mass frame, the solver's copy
+    has no tendon damping, the actuators no velocity terms) up to the Coriolis term,
+    which is quadratic in the tiny settling speeds.  ``before``/``after``: (n, nstate).
+    """
+    v, v_next = before[:, qvel_slice], after[:, qvel_slice]
+    h = dt[:, None]
+    return (mass + h * damping) * (v_next - v) / h + damping * v
+
+
+def _below(vectors: np.ndarray, tol: float) -> np.ndarray:
+    return np.einsum("ni,ni->n", vectors, vectors) < tol * tol
+
+
+def _settle(jaws, models, pool, data, activation, which, options) -> np.ndarray:
     jaw0 = jaws[0]
     n = activation.shape[0]
     state = jaw0.initial_states(np.stack([j.qpos0 for j in jaws])[which])
     dt = np.array([models[i].opt.timestep for i in which])
-    first = True
+    # Per case: jaws in one batch may differ in mass, inertia and damping.
+    mass = np.stack([j.mass_diag for j in jaws])[which]
+    damping = np.stack([m.dof_damping for m in models])[which]
     final = np.empty((n, jaw0.model.nq))
     active = np.arange(n)
-    # Per case: jaws in one batch may differ in mass and inertia.
-    mass = np.stack([j.mass_diag for j in jaws])[which]
+    first = True
     while active.size:
         # All cases advance by the same number of steps; time is tracked per case.
         span = options.first_check if first else options.chunk_time
-        nstep, first = int(np.ceil(span / dt.min())), False
+        nstep, first = max(2, int(np.ceil(span / dt.min()))), False
         t0 = state[active, 0]
         if t0.max() > options.max_time:
             worst = active[0]
@@ -152,21 +230,22 @@ def _settle(jaws, models, pool, data, residual, activation, which, options) -> n
         pool.rollout(
             [models[i] for i in which[active]], data, np.ascontiguousarray(state[active]), ctrl,
             nstep=nstep, skip_checks=True, state=out,
-            sensordata=np.empty((active.size, nstep, models[0].nsensordata)),
         )
-        state[active] = out[:, -1, :]
-        qvel = state[active][:, jaw0.qvel_slice]
-        ramped = state[active, 0] >= options.ramp_time
-        g, _ = residual(state[active][:, jaw0.qpos_slice], activation[active], which[active])
-        f = g * mass[active]  # generalised force; M is diagonal at the centre of mass frame
+        # Settled at the chunk's last-but-one pose: ramp over, slow, net force and moment
+        # small (the last step tells the force there).
+        pose, last = out[:, -2], out[:, -1]
+        f = _residual_from_step(pose, last, dt[active], mass[active], damping[active],
+                                jaw0.qvel_slice)
+        qvel = pose[:, jaw0.qvel_slice]
         settled = (
-            ramped
-            & (np.linalg.norm(qvel[:, :3], axis=1) < options.speed_tol)
-            & (np.linalg.norm(qvel[:, 3:], axis=1) * 0.05 < options.speed_tol)
-            & (np.linalg.norm(f[:, :3], axis=1) < options.force_tol)
-            & (np.linalg.norm(f[:, 3:], axis=1) < options.moment_tol)
+            (pose[:, 0] >= options.ramp_time)
+            & _below(qvel[:, :3], options.speed_tol)
+            & _below(qvel[:, 3:] * _LEVER_ARM, options.speed_tol)
+            & _below(f[:, :3], options.force_tol)
+            & _below(f[:, 3:], options.moment_tol)
         )
-        final[active[settled]] = state[active[settled]][:, jaw0.qpos_slice]
+        final[active[settled]] = pose[settled][:, jaw0.qpos_slice]
+        state[active] = last
         active = active[~settled]
     return final
 

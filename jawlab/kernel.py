@@ -462,6 +462,51 @@ def _peaks_kernel(packed, activation, max_iter, dir_axis, dir_sign, peaks, failu
 
 
 @njit(cache=True)
+def _tangent_steps(packed, which, activation, qpos, wrench, out_qpos, out_step):
+    """One Newton step per case on a wrench measured elsewhere, with this kernel's
+    analytic Jacobian.
+
+    ``qpos`` (n, 7) are MuJoCo free-joint poses (centre of mass, body-to-world unit
+    quaternion; the unloaded orientation is the identity, so the quaternion is the
+    kernel's ``q``) and ``wrench`` (n, 6) MuJoCo's generalised force there: net force
+    (world frame) and moment about the centre of mass in the *body* frame, which is
+    rotated to the world frame so that the Jacobian of :func:`_wrench` applies.
+    ``out_step`` is the max-norm of the step (m, rad), ``inf`` if the Jacobian is
+    singular or not finite.
+    """
+    geom = np.empty(_N_GEOM)
+    t, q, rot = np.empty(3), np.empty(4), np.empty(9)
+    g, gw, jac, dx = np.empty(6), np.empty(6), np.empty((6, 7)), np.empty(6)
+    for i in range(qpos.shape[0]):
+        _expand(packed[which[i]], geom)
+        for j in range(3):
+            t[j] = qpos[i, j] - geom[_G_COM + j]
+        for j in range(4):
+            q[j] = qpos[i, 3 + j]
+        _quat_to_mat(q, rot)
+        _wrench(geom, activation[i], t, rot, g, jac, True)
+        for j in range(3):
+            gw[j] = wrench[i, j]
+            gw[3 + j] = (rot[3 * j] * wrench[i, 3] + rot[3 * j + 1] * wrench[i, 4]
+                         + rot[3 * j + 2] * wrench[i, 5])
+        step = np.inf
+        if _solve6(jac, gw, dx):
+            step = 0.0
+            for j in range(6):
+                step = max(step, abs(dx[j]))
+        out_step[i] = step
+        if not step < np.inf:
+            for j in range(7):
+                out_qpos[i, j] = qpos[i, j]
+            continue
+        for j in range(3):
+            out_qpos[i, j] = qpos[i, j] + dx[j]
+        _rotate_world(q, dx[3], dx[4], dx[5])
+        for j in range(4):
+            out_qpos[i, 3 + j] = q[j]
+
+
+@njit(cache=True)
 def _wrench_at(p, act, t, q):
     """Net wrench (6,) and Jacobian (6, 6) at pose ``(t, q)`` for one packed vector
     (a test hook for the analytic Jacobian)."""
@@ -626,6 +671,44 @@ def peak_forces(
         raise _not_settled(int(failures.sum()), m * activation.shape[0], (s, int(first[s])),
                            activation, max_iter)
     return peaks
+
+
+def tangent_steps(
+    packed: np.ndarray, which: np.ndarray, activation: np.ndarray, qpos: np.ndarray,
+    wrench: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Newton steps for MuJoCo's static solver: the analytic Jacobian applied to a
+    generalised force measured by MuJoCo.
+
+    Parameters
+    ----------
+    packed : numpy.ndarray
+        ``(m, N_PACKED)`` parameter sets (one per compiled jaw).
+    which : numpy.ndarray
+        ``(n,)`` integer index into ``packed`` for each case.
+    activation : numpy.ndarray
+        ``(n, 8)`` activations.
+    qpos : numpy.ndarray
+        ``(n, 7)`` free-joint poses (m, unit quaternion).
+    wrench : numpy.ndarray
+        ``(n, 6)`` MuJoCo's generalised force at ``qpos``: force (N, world frame) and
+        moment about the centre of mass (N m, body frame).
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        The stepped poses ``(n, 7)`` and each step's max-norm ``(n,)`` in m and rad
+        (``inf``, pose unchanged, where the Jacobian is singular).
+    """
+    n = qpos.shape[0]
+    out_qpos, out_step = np.empty((n, 7)), np.empty(n)
+    if n:
+        _tangent_steps(np.ascontiguousarray(packed, dtype=np.float64),
+                       np.ascontiguousarray(which, dtype=np.int64),
+                       np.ascontiguousarray(activation, dtype=np.float64),
+                       np.ascontiguousarray(qpos, dtype=np.float64),
+                       np.ascontiguousarray(wrench, dtype=np.float64), out_qpos, out_step)
+    return out_qpos, out_step
 
 
 def threads() -> int:

@@ -8,11 +8,15 @@ gravity forces; velocity terms are zero).  One explicit-Euler step of length
 different models, at once, in C, on a thread pool.  ``g`` and ``f`` have the
 same roots.
 
-Newton's first step uses the exact Jacobian at the unloaded pose (built from nine
-evaluations per model, see :func:`_unloaded_linearisation`); later steps update
-its inverse by Broyden's rank-one formula, with a fresh finite-difference
-Jacobian for any case that stops contracting.  Convergence is declared on the
-step size, which bounds the force error by the spring stiffness times the step.
+The residual is always MuJoCo's.  The Newton step uses the analytic Jacobian of
+the same physics written out in :mod:`jawlab.kernel`, so convergence is quadratic
+(three or four evaluations per case); the residual at the unloaded pose, where
+every case starts, is linear in the activations and comes from nine evaluations
+per model.  A case that is still going after ``fd_after`` steps (a model the
+analytic Jacobian does not describe) continues with finite-difference Jacobians
+of the MuJoCo residual.  Convergence is declared when the step the measured
+residual asks for is below ``step_tol``, which bounds the force error by the
+spring stiffness times that step.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
+from . import kernel
 from .compiled import CompiledJaw, default_threads, integrate_free
 from .equilibrium import Equilibria, NotSettledError
 
@@ -35,7 +40,7 @@ class StaticOptions:
     step_tol: float = 1e-12  # m and rad: max-norm of the last Newton step (force error < 1e-6 N)
     max_iter: int = 40
     fd_step: float = 1e-7  # tangent perturbation for Jacobians, m and rad
-    contraction: float = 0.2  # refresh the Jacobian when |g| shrinks by less than this factor
+    fd_after: int = 8  # analytic Newton steps before a case falls back to finite differences
 
 
 def residual_model(jaw: CompiledJaw) -> mujoco.MjModel:
@@ -65,6 +70,8 @@ class ResidualEvaluator:
         self.threads = default_threads() if threads is None else threads
         self._pool = mujoco.rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
         self._data = [mujoco.MjData(self.models[0]) for _ in range(max(1, self.threads))]
+        #: The jaws' parameters for the kernel's analytic Jacobian (one row per jaw).
+        self.packed = np.stack([kernel.pack_params(j.params, j.tooth) for j in self.jaws])
 
     def close(self) -> None:
         self._pool.close()
@@ -109,59 +116,98 @@ def _fd_jacobian(evaluate, qpos, ctrl, which, g0, eps) -> np.ndarray:
     return np.stack([(g[i * n : (i + 1) * n] - g0) / eps for i in range(nv)], axis=-1)
 
 
-def _unloaded_linearisation(evaluate, activation, which, eps) -> tuple[np.ndarray, np.ndarray]:
-    """g and its Jacobian at the unloaded pose for every case.
+def _basis(jaws: Sequence[CompiledJaw], nu: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The idle jaw and each muscle alone at the unloaded pose, for every jaw: the
+    activations (njaw * (nu + 1), nu), each row's jaw, and the poses.
 
-    At a fixed pose the generalised force is linear in the activations (each
-    actuator adds ``max_force * ctrl`` along its tendon) and M does not depend
-    on them, so g(q0, a) = g(q0, 0) + sum_k a_k [g(q0, e_k) - g(q0, 0)], and the
-    same for the Jacobian.  Nine evaluations per model (idle and each muscle
-    alone), times seven for the Jacobian, serve any number of cases.
+    At a fixed pose the generalised force is linear in the activations (each actuator
+    adds ``max_force * ctrl`` along its tendon) and M does not depend on them, so
+    ``v(a) = v(0) + sum_k a_k [v(e_k) - v(0)]`` for g and for its Jacobian: these
+    nine rows per jaw serve any number of patterns.
     """
-    nmodel, nu = len(evaluate.models), activation.shape[1]
-    basis = np.tile(np.vstack([np.zeros(nu), np.eye(nu)]), (nmodel, 1))
-    basis_model = np.repeat(np.arange(nmodel), nu + 1)
-    q0 = np.repeat(np.stack([j.qpos0 for j in evaluate.jaws]), nu + 1, axis=0)
+    basis = np.tile(np.vstack([np.zeros(nu), np.eye(nu)]), (len(jaws), 1))
+    basis_model = np.repeat(np.arange(len(jaws)), nu + 1)
+    q0 = np.repeat(np.stack([j.qpos0 for j in jaws]), nu + 1, axis=0)
+    return basis, basis_model, q0
+
+
+def _unloaded_residual(evaluate, activation, which) -> np.ndarray:
+    """g at the unloaded pose for every case, by linearity from :func:`_basis`."""
+    nmodel, nu = len(evaluate.jaws), activation.shape[1]
+    basis, basis_model, q0 = _basis(evaluate.jaws, nu)
     g_b, _ = evaluate(q0, basis, basis_model)
-    j_b = _fd_jacobian(evaluate, q0, basis, basis_model, g_b, eps)
-    g_b, j_b = g_b.reshape(nmodel, nu + 1, -1), j_b.reshape(nmodel, nu + 1, *j_b.shape[1:])
-    g_idle, j_idle = g_b[which, 0], j_b[which, 0]
-    g = g_idle + np.einsum("nk,nki->ni", activation, g_b[which, 1:] - g_idle[:, None])
-    jac = j_idle + np.einsum("nk,nkij->nij", activation, j_b[which, 1:] - j_idle[:, None])
-    return g, jac
+    g_b = g_b.reshape(nmodel, nu + 1, -1)
+    g_idle = g_b[which, 0]
+    return g_idle + np.einsum("nk,nki->ni", activation, g_b[which, 1:] - g_idle[:, None])
+
+
+def rest_stiffness(jaws: Sequence[CompiledJaw], activation: np.ndarray,
+                   eps: float = StaticOptions.fd_step) -> np.ndarray:
+    """Stiffness ``K = -df/dq`` (N/m, N/rad, N m/m, N m/rad) of each jaw at its unloaded
+    pose under each activation row, measured on the MuJoCo model: (njaw, n, 6, 6).
+
+    Forward differences of ``g = M^-1 f`` (seven evaluations each) for the rows of
+    :func:`_basis`, which give every activation row's by linearity.  Coordinates are
+    the free joint's (translation, body-frame rotation); at the unloaded pose the body
+    frame is the world frame.
+    """
+    activation = _check_activation(activation, jaws[0].model.nu)
+    nmodel, nu = len(jaws), activation.shape[1]
+    basis, basis_model, q0 = _basis(jaws, nu)
+    with ResidualEvaluator(jaws, threads=1) as evaluate:
+        g0, _ = evaluate(q0, basis, basis_model)
+        jac = _fd_jacobian(evaluate, q0, basis, basis_model, g0, eps)
+    mass = np.stack([j.mass_diag for j in jaws])
+    jac = jac.reshape(nmodel, nu + 1, *jac.shape[1:])
+    idle = jac[:, :1]
+    pattern_jac = idle + np.einsum("nk,mkij->mnij", activation, jac[:, 1:] - idle)
+    return -mass[:, None, :, None] * pattern_jac
+
+
+def _fd_steps(evaluate, qpos, activation, which, g, eps) -> tuple[np.ndarray, np.ndarray]:
+    """Newton steps with a finite-difference Jacobian: the fallback for a case the
+    analytic Jacobian does not contract (a model the kernel does not describe)."""
+    inv = np.linalg.inv(_fd_jacobian(evaluate, qpos, activation, which, g, eps))
+    step = -np.einsum("nij,nj->ni", inv, g)
+    return integrate_free(qpos, step), np.abs(step).max(axis=1)
 
 
 def _newton(evaluate, activation, which, options) -> tuple[np.ndarray, np.ndarray]:
+    """Newton's method on MuJoCo's generalised force, per case from its unloaded pose.
+
+    The residual is always MuJoCo's; the Jacobian is the analytic one of
+    :mod:`jawlab.kernel` (the same physics written out by hand), so convergence is
+    quadratic and a case needs three or four evaluations.  A case is done when the
+    step its measured residual asks for is below ``step_tol``: the pose is then
+    within about that distance of the root and its sensors are already read.
+    """
     n = activation.shape[0]
+    mass = np.stack([j.mass_diag for j in evaluate.jaws])[which]
     # Each case starts from its own jaw's unloaded pose (centres of mass may differ).
     qpos = np.stack([j.qpos0 for j in evaluate.jaws])[which]
+    g = _unloaded_residual(evaluate, activation, which)
     sensors = np.zeros((n, evaluate.models[0].nsensordata))
-    g, jac = _unloaded_linearisation(evaluate, activation, which, options.fd_step)
-    inv = np.linalg.inv(jac)
+    measured = np.zeros(n, dtype=bool)  # sensors read at the current pose
     active = np.arange(n)
-    for _ in range(options.max_iter):
-        step = -np.einsum("nij,nj->ni", inv, g)
-        qpos[active] = integrate_free(qpos[active], step)
-        g_new, sensors[active] = evaluate(qpos[active], activation[active], which[active])
-        keep = np.abs(step).max(axis=1) >= options.step_tol
-        # Inverse Broyden update: H += (s - H y) s^T H / (s^T H y).
-        hy = np.einsum("nij,nj->ni", inv, g_new - g)
-        sh = np.einsum("ni,nij->nj", step, inv)
-        denom = np.einsum("ni,ni->n", step, hy)
-        ok = np.abs(denom) > 1e-300
-        inv[ok] += np.einsum("ni,nj->nij", (step - hy)[ok], sh[ok]) / denom[ok, None, None]
-        slow = keep & (
-            np.linalg.norm(g_new, axis=1) > options.contraction * np.linalg.norm(g, axis=1)
-        )
-        if slow.any():
-            idx = active[slow]
-            inv[slow] = np.linalg.inv(
-                _fd_jacobian(evaluate, qpos[idx], activation[idx], which[idx], g_new[slow],
-                             options.fd_step)
-            )
-        active, g, inv = active[keep], g_new[keep], inv[keep]
+    for iteration in range(options.max_iter):
+        if iteration < options.fd_after:
+            moved, step = kernel.tangent_steps(evaluate.packed, which[active], activation[active],
+                                               qpos[active], g[active] * mass[active])
+        else:
+            # Newton with an exact Jacobian needs three or four steps; a case still
+            # going after this many has a model the analytic Jacobian does not describe.
+            moved, step = _fd_steps(evaluate, qpos[active], activation[active], which[active],
+                                    g[active], options.fd_step)
+        done = measured[active] & (step < options.step_tol)
+        active, moved, step = active[~done], moved[~done], step[~done]
         if active.size == 0:
             return qpos, sensors
+        if not np.all(np.isfinite(step)):
+            raise NotSettledError(
+                f"static solver: singular Jacobian in {int((~np.isfinite(step)).sum())} of "
+                f"{n} cases")
+        g_new, sensors[active] = evaluate(moved, activation[active], which[active])
+        qpos[active], measured[active], g[active] = moved, True, g_new
     raise NotSettledError(
         f"static solver: {active.size} of {n} cases did not converge in "
         f"{options.max_iter} Newton iterations"

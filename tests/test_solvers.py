@@ -142,3 +142,119 @@ def test_a_turned_over_root_is_refused(params, static_all):
     sensors = np.zeros((len(qpos), jaw.model.nsensordata))
     with pytest.raises(NotSettledError, match="implausible equilibrium"):
         equilibria_from(jaw, "static", eq.activation, qpos, sensors)
+
+
+# ------------------------------------------------------------------ solver internals
+def test_analytic_newton_step_matches_a_finite_difference_step(params, static_all):
+    """The static solver's Newton step (analytic Jacobian, MuJoCo's body-frame moment
+    turned to the world frame) and a step from a finite-difference Jacobian of the MuJoCo
+    residual both undo a small displacement from the root, to second order.  (Treating the
+    body-frame moment as a world-frame one would leave an error of about the rotation
+    times the step, ~3e-7 here.)"""
+    from jawlab import kernel
+    from jawlab.compiled import integrate_free
+    from jawlab.static import ResidualEvaluator, _fd_steps
+
+    jaw = CompiledJaw(params, "P4")
+    eq = next(e for e in static_all if e.tooth == "P4")
+    rows = np.arange(0, 256, 15)
+    rng = np.random.default_rng(7)
+    delta = rng.uniform(-1e-5, 1e-5, (len(rows), 6))  # m and rad
+    qpos = integrate_free(eq.qpos[rows], delta)
+    act, which = eq.activation[rows], np.zeros(len(rows), dtype=int)
+    with ResidualEvaluator([jaw]) as evaluate:
+        g, _ = evaluate(qpos, act, which)
+        analytic, _ = kernel.tangent_steps(evaluate.packed, which, act, qpos, g * jaw.mass_diag)
+        numeric, _ = _fd_steps(evaluate, qpos, act, which, g, 1e-7)
+    for stepped in (analytic, numeric):
+        np.testing.assert_allclose(stepped, eq.qpos[rows], atol=2e-8)  # ~ 20 |delta|^2 / m
+    np.testing.assert_allclose(analytic, numeric, atol=2e-8)
+    assert np.abs(qpos - eq.qpos[rows]).max() > 5e-6  # the steps were real
+
+
+def test_finite_difference_fallback_finds_the_same_equilibria(params, static_all):
+    m1 = next(e for e in static_all if e.tooth == "M1")
+    rows = activations()[::9]
+    fd = solve_static(CompiledJaw(params, "M1"), rows, options=StaticOptions(fd_after=0))
+    for loc in ("food", "tmj_left", "tmj_right"):
+        np.testing.assert_allclose(getattr(fd, loc), getattr(m1, loc)[::9], atol=1e-5)
+
+
+def test_force_read_off_the_motion_is_mujocos_residual(params):
+    """The dynamic solver's settling check (force from one step's change of velocity)
+    equals the MuJoCo residual at the same poses along a real ramp-and-settle trajectory."""
+    import mujoco
+    import mujoco.rollout
+
+    from jawlab.dynamic import _ramp, _residual_from_step, dynamic_model
+    from jawlab.static import ResidualEvaluator
+
+    jaw = CompiledJaw(params, "M2")
+    model = dynamic_model(jaw)
+    act = activations()[::31]
+    n, nstep, h = len(act), 40, model.opt.timestep
+    ctrl = np.ascontiguousarray(_ramp(act, np.zeros(n), nstep, np.full(n, h), 0.01))
+    states = np.empty((n, nstep, jaw.nstate))
+    mujoco.rollout.rollout([model] * n, [mujoco.MjData(model)],
+                           jaw.initial_states(np.tile(jaw.qpos0, (n, 1))), ctrl, state=states)
+    ramp_end = int(np.ceil(0.01 / h))
+    for k, atol in ((ramp_end + 2, None), (nstep - 2, 1e-7)):  # moving; nearly settled (N)
+        read = _residual_from_step(states[:, k], states[:, k + 1], np.full(n, h),
+                                   np.tile(jaw.mass_diag, (n, 1)),
+                                   np.tile(model.dof_damping, (n, 1)), jaw.qvel_slice)
+        with ResidualEvaluator([jaw]) as evaluate:
+            g, _ = evaluate(states[:, k, jaw.qpos_slice], act, np.zeros(n, dtype=int))
+        true = g * jaw.mass_diag
+        if atol is None:
+            assert np.abs(true).max() > 1.0  # still moving: not a trivial 0 = 0
+            # The net force is exact; the moment misses only the gyroscopic term
+            # w x I w, quadratic in the spin (negligible once settled).
+            spin = np.linalg.norm(states[:, k, jaw.qvel_slice][:, 3:], axis=1)
+            np.testing.assert_allclose(read[:, :3], true[:, :3], atol=1e-9, rtol=1e-6)
+            gyro = spin**2 * jaw.mass_diag[3:].max()
+            assert np.all(np.abs(read[:, 3:] - true[:, 3:]).max(axis=1) <= 2 * gyro + 1e-9)
+            continue
+        np.testing.assert_allclose(read, true, atol=atol)
+
+
+def test_step_map_is_one_mujoco_step_of_the_linearised_jaw(params):
+    """The settling schedule is designed on a linear model of MuJoCo's step; check that
+    model against MuJoCo for a small displacement of the idle jaw (gravity removed)."""
+    import mujoco
+    import mujoco.rollout
+
+    from jawlab.compiled import integrate_free
+    from jawlab.dynamic import dynamic_model, step_map
+    from jawlab.static import rest_stiffness
+
+    jaw = CompiledJaw(params, "I2")
+    model = dynamic_model(jaw)
+    nograv = mujoco.MjModel.from_xml_string(jaw.xml)
+    nograv.opt.gravity[:] = 0.0
+    for attr in ("dof_damping", "tendon_damping"):
+        getattr(nograv, attr)[:] = getattr(model, attr)
+    nograv.opt.timestep, nograv.opt.integrator = model.opt.timestep, model.opt.integrator
+    stiffness = rest_stiffness([jaw], np.zeros((1, 8)))[0, 0]
+    x = np.array([[2e-7, -1e-7, 3e-7, 4e-6, -2e-6, 1e-6]])
+    v = np.array([[1e-5, 2e-5, -1e-5, 3e-4, 1e-4, -2e-4]])
+    state = jaw.initial_states(integrate_free(jaw.qpos0[None], x), v)
+    out = np.empty((1, 1, jaw.nstate))
+    mujoco.rollout.rollout(nograv, mujoco.MjData(nograv), state, np.zeros((1, 1, 8)), state=out)
+    predicted = step_map(stiffness, jaw.mass_diag, model.dof_damping, model.opt.timestep) @ np.r_[
+        x[0], v[0]]
+    np.testing.assert_allclose(out[0, 0, jaw.qvel_slice], predicted[6:], rtol=1e-3,
+                               atol=1e-3 * np.abs(predicted[6:]).max())
+
+
+def test_settling_schedule_is_stable_under_every_pattern(params):
+    """Designed on a sample of loads, the schedule must contract the linearised jaw under
+    all 256 patterns at every tooth (an unstable pattern would never settle)."""
+    from jawlab.dynamic import dynamic_model, steps_per_decade
+    from jawlab.static import rest_stiffness
+
+    jaws = [CompiledJaw(params, t) for t in params.teeth]
+    stiffness = rest_stiffness(jaws, activations())
+    for jaw, k in zip(jaws, stiffness, strict=True):
+        model = dynamic_model(jaw)
+        steps = steps_per_decade(k, jaw.mass_diag, model.dof_damping, model.opt.timestep)
+        assert np.all(np.isfinite(steps)) and steps.max() < 20, (jaw.tooth, steps.max())
