@@ -47,9 +47,9 @@ class DynamicOptions:
     batch: int = 4096  # cases per rollout call (bounds memory: batch x steps x state)
 
 
-#: Patterns whose stiffness the settling schedule is designed on: every 32nd of the
+#: Patterns whose stiffness the settling schedule is designed on: every 64th of the
 #: 256 (idle first) and all muscles at once, spanning light to full load.
-SCHEDULE_PATTERNS = tuple(range(0, 256, 32)) + (255,)
+SCHEDULE_PATTERNS = tuple(range(0, 256, 64)) + (255,)
 
 
 def dynamic_model(jaw: CompiledJaw) -> mujoco.MjModel:
