@@ -27,6 +27,14 @@ def _state_offset(model: mujoco.MjModel, bit: mujoco.mjtState) -> int:
     return mujoco.mj_stateSize(model, below)
 
 
+def per_case(models, which: np.ndarray) -> list:
+    """The model of each case, as the list ``mujoco.rollout`` takes: ``models[which[i]]``,
+    gathered in one C loop (a Python loop costs a microsecond a case)."""
+    table = np.empty(len(models), dtype=object)
+    table[:] = list(models)
+    return table[which].tolist()
+
+
 def default_threads() -> int:
     """Threads for MuJoCo's rollout pool: the cores this process may use."""
     try:

@@ -26,7 +26,7 @@ import mujoco.rollout
 import numpy as np
 from scipy.optimize import minimize
 
-from .compiled import CompiledJaw, default_threads
+from .compiled import CompiledJaw, default_threads, per_case
 from .equilibrium import Equilibria, NotSettledError
 from .patterns import activations
 from .static import ResidualEvaluator, _check_activation, equilibria_from, rest_stiffness
@@ -205,7 +205,7 @@ def _settle(jaws, models, pool, data, activation, which, options) -> np.ndarray:
     jaw0 = jaws[0]
     n = activation.shape[0]
     state = jaw0.initial_states(np.stack([j.qpos0 for j in jaws])[which])
-    dt = np.array([models[i].opt.timestep for i in which])
+    dt = np.array([m.opt.timestep for m in models])[which]
     # Per case: jaws in one batch may differ in mass, inertia and damping.
     mass = np.stack([j.mass_diag for j in jaws])[which]
     damping = np.stack([m.dof_damping for m in models])[which]
@@ -228,7 +228,7 @@ def _settle(jaws, models, pool, data, activation, which, options) -> np.ndarray:
             _ramp(activation[active], t0, nstep, dt[active], options.ramp_time))
         out = np.empty((active.size, nstep, jaw0.nstate))
         pool.rollout(
-            [models[i] for i in which[active]], data, np.ascontiguousarray(state[active]), ctrl,
+            per_case(models, which[active]), data, np.ascontiguousarray(state[active]), ctrl,
             nstep=nstep, skip_checks=True, state=out,
         )
         # Settled at the chunk's last-but-one pose: ramp over, slow, net force and moment

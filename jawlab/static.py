@@ -29,7 +29,7 @@ import mujoco.rollout
 import numpy as np
 
 from . import kernel
-from .compiled import CompiledJaw, default_threads, integrate_free
+from .compiled import CompiledJaw, default_threads, integrate_free, per_case
 from .equilibrium import Equilibria, NotSettledError
 
 _RESIDUAL_STEP = 1e-3  # s; only scales qvel, which is divided out again
@@ -88,16 +88,13 @@ class ResidualEvaluator:
         """(g (n, nv), sensordata (n, nsensordata)) at poses ``qpos`` of jaws ``which``, from rest."""
         jaw = self.jaws[0]
         state0 = jaw.initial_states(qpos)
-        if len(self.models) == 1:
-            models = self.models[0]
-        else:
-            models = [self.models[i] for i in which]
         n = qpos.shape[0]
+        models = self.models * n if len(self.models) == 1 else per_case(self.models, which)
         state = np.empty((n, 1, jaw.nstate))
         sensordata = np.empty((n, 1, self.models[0].nsensordata))
         # Shapes are right by construction; the wrapper's checks cost a call per model.
         self._pool.rollout(
-            models if isinstance(models, list) else [models] * n, self._data, state0,
+            models, self._data, state0,
             np.ascontiguousarray(ctrl[:, None, :]), nstep=1, skip_checks=True,
             state=state, sensordata=sensordata,
         )
