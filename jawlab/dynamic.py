@@ -113,7 +113,7 @@ def settling_schedule(stiffness: np.ndarray, mass: np.ndarray) -> tuple[np.ndarr
     """
     stiffness = np.asarray(stiffness, dtype=np.float64)
     mass = np.asarray(mass, dtype=np.float64)
-    light = stiffness[0]
+    light = 0.5 * (stiffness[0] + stiffness[0].T)  # the springs alone: symmetric
     critical = 2.0 * np.sqrt(np.clip(np.diag(light), 0.0, None) * mass)
     omega_max = float(np.sqrt(np.linalg.eigvalsh(light / np.sqrt(np.outer(mass, mass))).max()))
 
