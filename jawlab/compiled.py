@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from .model import JawLayout, build_mjcf
-from .params import JawParams, mirror
+from .params import JawParams
 
 _FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 
@@ -193,29 +193,3 @@ def integrate_free(qpos: np.ndarray, dq: np.ndarray) -> np.ndarray:
     quat = quat_mul(qpos[:, 3:7], rotvec_to_quat(dq[:, 3:6]))
     out[:, 3:7] = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
     return out
-
-
-def skew(r: np.ndarray) -> np.ndarray:
-    """Cross-product matrix: skew(r) @ v == cross(r, v)."""
-    x, y, z = r
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-
-
-def unloaded_stiffness(params: JawParams, tooth: str) -> np.ndarray:
-    """6x6 stiffness of the three springs about the centre of mass at the unloaded pose,
-    in the free joint's coordinates (translation, small rotation).
-
-    For a spring of stiffness k at offset r, u = t - skew(r) theta, so its
-    contribution is k [[I, -S], [S, -S S]] with S = skew(r).
-    """
-    com = params.centre_of_mass
-    springs = [
-        (params.tmj_stiffness, params.tmj_left),
-        (params.tmj_stiffness, mirror(params.tmj_left)),
-        (params.food_stiffness, params.tooth(tooth)),
-    ]
-    K = np.zeros((6, 6))
-    for k, point in springs:
-        S = skew(point - com)
-        K += k * np.block([[np.eye(3), -S], [S, -S @ S]])
-    return K

@@ -258,3 +258,20 @@ def test_settling_schedule_is_stable_under_every_pattern(params):
         model = dynamic_model(jaw)
         steps = steps_per_decade(k, jaw.mass_diag, model.dof_damping, model.opt.timestep)
         assert np.all(np.isfinite(steps)) and steps.max() < 20, (jaw.tooth, steps.max())
+
+
+def test_stiffness_measured_on_mujoco_is_the_analytic_one(params):
+    """The settling schedule's input: finite differences of the MuJoCo residual at the
+    unloaded pose equal the analytic stiffness (springs, plus the muscles' follower-force
+    terms when active), for the idle jaw and under load."""
+    from jawlab import kernel
+    from jawlab.static import rest_stiffness
+
+    jaw = CompiledJaw(params, "C1")
+    rows = activations()[[0, 77, 255]]
+    measured = rest_stiffness([jaw], rows)[0]
+    packed = kernel.pack_params(params, "C1")
+    for act, k in zip(rows, measured, strict=True):
+        _, jac = kernel._wrench_at(packed, act, np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))
+        np.testing.assert_allclose(k, -jac, rtol=1e-4, atol=1e-4 * np.abs(jac).max())
+    assert np.abs(measured[2] - measured[0]).max() > 1e-3 * np.abs(measured[0]).max()
