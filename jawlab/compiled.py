@@ -30,6 +30,8 @@ def _state_offset(model: mujoco.MjModel, bit: mujoco.mjtState) -> int:
 def per_case(models, which: np.ndarray) -> list:
     """The model of each case, as the list ``mujoco.rollout`` takes: ``models[which[i]]``,
     gathered in one C loop (a Python loop costs a microsecond a case)."""
+    if len(models) == 1:
+        return [models[0]] * len(which)
     table = np.empty(len(models), dtype=object)
     table[:] = list(models)
     return table[which].tolist()

@@ -166,10 +166,7 @@ def solve_dynamic_many(
         pool.close()
     # The settling check read the force off the motion; MuJoCo's own residual at the
     # returned poses must agree (it is exact up to a Coriolis term ~1e-11 N m here).
-    f = g * np.stack([j.mass_diag for j in jaws])[which]
-    slack = 1.01
-    bad = (np.linalg.norm(f[:, :3], axis=1) > slack * options.force_tol) | (
-        np.linalg.norm(f[:, 3:], axis=1) > slack * options.moment_tol)
+    bad = ~_balanced(g * np.stack([j.mass_diag for j in jaws])[which], options, slack=1.01)
     if bad.any():
         k = int(np.argmax(bad))
         raise NotSettledError(
@@ -199,6 +196,12 @@ def _residual_from_step(before, after, dt, mass, damping, qvel_slice):
 
 def _below(vectors: np.ndarray, tol: float) -> np.ndarray:
     return np.einsum("ni,ni->n", vectors, vectors) < tol * tol
+
+
+def _balanced(wrench: np.ndarray, options: DynamicOptions, slack: float = 1.0) -> np.ndarray:
+    """Net force and moment (n, 6) within the settling tolerances (times ``slack``)."""
+    return (_below(wrench[:, :3], slack * options.force_tol)
+            & _below(wrench[:, 3:], slack * options.moment_tol))
 
 
 def _settle(jaws, models, pool, data, activation, which, options) -> np.ndarray:
@@ -241,8 +244,7 @@ def _settle(jaws, models, pool, data, activation, which, options) -> np.ndarray:
             (pose[:, 0] >= options.ramp_time)
             & _below(qvel[:, :3], options.speed_tol)
             & _below(qvel[:, 3:] * _LEVER_ARM, options.speed_tol)
-            & _below(f[:, :3], options.force_tol)
-            & _below(f[:, 3:], options.moment_tol)
+            & _balanced(f, options)
         )
         final[active[settled]] = pose[settled][:, jaw0.qpos_slice]
         state[active] = last

@@ -89,7 +89,7 @@ class ResidualEvaluator:
         jaw = self.jaws[0]
         state0 = jaw.initial_states(qpos)
         n = qpos.shape[0]
-        models = self.models * n if len(self.models) == 1 else per_case(self.models, which)
+        models = per_case(self.models, which)
         state = np.empty((n, 1, jaw.nstate))
         sensordata = np.empty((n, 1, self.models[0].nsensordata))
         # Shapes are right by construction; the wrapper's checks cost a call per model.
