@@ -4,10 +4,10 @@ Run: ``.venv/bin/python benchmarks/global.py [--sets 4096]``.  Prints figures me
 in this one run (no targets are asserted): wall time, equilibria per second and
 microseconds per equilibrium per core for
 
-(a) the MuJoCo static solver (:func:`jawlab.static.solve_static_many`),
-(b) the MuJoCo dynamic solver (:func:`jawlab.dynamic.solve_dynamic_many`),
-(c) the kernel's :func:`jawlab.kernel.solve_equilibria`,
-(d) the kernel's fused :func:`jawlab.kernel.peak_forces`,
+(a) the MuJoCo static solver (:func:`jawlab.solvers.static.solve_static_many`),
+(b) the MuJoCo dynamic solver (:func:`jawlab.solvers.dynamic.solve_dynamic_many`),
+(c) the kernel's :func:`jawlab.solvers.kernel.solve_equilibria`,
+(d) the kernel's fused :func:`jawlab.solvers.kernel.peak_forces`,
 
 each after a warm-up call, and the time each would need for the global sensitivity
 analysis: 31,744 parameter sets x 256 patterns.
@@ -22,12 +22,12 @@ from collections.abc import Callable
 import numba
 import numpy as np
 
-from jawlab import kernel
-from jawlab.compiled import CompiledJaw, default_threads
-from jawlab.dynamic import solve_dynamic_many
-from jawlab.params import default_params
-from jawlab.patterns import activations
-from jawlab.static import solve_static_many
+from jawlab.solvers import kernel
+from jawlab.model.compiled import CompiledJaw, default_threads
+from jawlab.solvers.dynamic import solve_dynamic_many
+from jawlab.model.params import default_params
+from jawlab.model.patterns import activations
+from jawlab.solvers.static import solve_static_many
 
 GLOBAL_SETS = 31_744  # parameter sets of the global sensitivity analysis
 PATTERNS = 256

@@ -13,10 +13,10 @@ import time
 
 from distributed import LocalCluster
 
-from jawlab.compiled import default_threads
-from jawlab.execute import DaskExecutor, LocalExecutor
+from jawlab.model.compiled import default_threads
+from jawlab.experiments.execute import DaskExecutor, LocalExecutor
 from jawlab.experiments import oat
-from jawlab.params import default_params
+from jawlab.model.params import default_params
 
 
 def run(executor, solver: str) -> tuple[float, int]:

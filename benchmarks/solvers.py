@@ -16,12 +16,12 @@ import time
 import mujoco
 import numpy as np
 
-from jawlab.compiled import CompiledJaw, default_threads
-from jawlab.dynamic import DynamicOptions, dynamic_model
-from jawlab.params import default_params
-from jawlab.patterns import activations
-from jawlab.solvers import solve_many
-from jawlab.static import residual_model
+from jawlab.model.compiled import CompiledJaw, default_threads
+from jawlab.solvers.dynamic import DynamicOptions, dynamic_model
+from jawlab.model.params import default_params
+from jawlab.model.patterns import activations
+from jawlab.solvers.registry import solve_many
+from jawlab.solvers.static import residual_model
 
 
 def naive(

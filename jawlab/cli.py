@@ -9,17 +9,13 @@ import argparse
 import json
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
-from . import __version__
-from .equilibrium import NotSettledError
-from .execute import SCHEDULER_ENV, ExecutionError
-from .params import JawParams, ParameterError, default_params_text, load_params
-
-
-class UsageError(Exception):
-    """Bad input from the command line; reported as one line, exit status 2."""
+from jawlab import __version__
+from jawlab.errors import ExecutionError, NotSettledError, ParameterError, UsageError
+from jawlab.experiments.execute import SCHEDULER_ENV
+from jawlab.model.params import JawParams, default_params_text, load_params
 
 
 def _add_params_options(p: argparse.ArgumentParser) -> None:
@@ -75,7 +71,7 @@ def cmd_params(args: argparse.Namespace) -> None:
 
 
 def cmd_export_mjcf(args: argparse.Namespace) -> None:
-    from .model import export_xml
+    from jawlab.model.mjcf import export_xml
 
     params = _params(args)
     params.tooth(args.tooth)
@@ -83,33 +79,59 @@ def cmd_export_mjcf(args: argparse.Namespace) -> None:
 
 
 def cmd_peaks(args: argparse.Namespace) -> None:
-    from .peaks import peak_table
-    from .solvers import solve_teeth
+    from jawlab.solvers import peak_table, solve_teeth
 
     params = _params(args)
     teeth = _teeth(params, args.teeth)
+    if args.threads is not None and args.threads < 1:
+        raise UsageError(f"--threads: must be at least 1, got {args.threads}")
     table = peak_table(solve_teeth(params, teeth, solver=args.solver, threads=args.threads))
     _write(_format_frame(table, args.format), args.output)
 
 
-def _add_execution_options(p: argparse.ArgumentParser, *, solver: bool = True) -> None:
-    if solver:
-        p.add_argument("--solver", choices=("static", "dynamic"), default="static")
+def _solver_names() -> tuple[str, ...]:
+    from jawlab.solvers.registry import SOLVERS
+
+    return tuple(SOLVERS)
+
+
+def _solver_help() -> str:
+    from jawlab.solvers.registry import DEFAULT_SOLVER, SOLVERS
+
+    return ("solver: " + "; ".join(f"{s.name}, {s.summary}" for s in SOLVERS.values())
+            + f" (default {DEFAULT_SOLVER})")
+
+
+def _add_solver_option(p: argparse.ArgumentParser, default: str | None = None) -> None:
+    from jawlab.solvers.registry import DEFAULT_SOLVER
+
+    p.add_argument("--solver", choices=_solver_names(), default=default or DEFAULT_SOLVER,
+                   help=_solver_help() if default is None else
+                   _solver_help().rsplit(" (default", 1)[0] + f" (default {default})")
+
+
+def _add_execution_options(p: argparse.ArgumentParser, *, solver: str | None = None) -> None:
+    _add_solver_option(p, solver)
     p.add_argument("--workers", type=int, default=None,
-                   help="local worker processes (default: one per core)")
+                   help="local worker processes (default: one per core; the kernel runs in "
+                   "this process on every core)")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on a dask.distributed cluster, e.g. tcp://10.0.0.5:8786 "
                    "(default: $JAWLAB_SCHEDULER, else local processes)")
     p.add_argument("--cache", metavar="DIR", default=None,
                    help="results store (default: $JAWLAB_CACHE or .jawlab-cache)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
 
 
 def _executor(args: argparse.Namespace):
-    from .execute import make_executor
+    from jawlab.experiments.execute import LocalExecutor, make_executor
 
     if args.workers is not None and args.workers < 1:
         raise UsageError("--workers must be at least 1")
+    scheduler = args.scheduler or os.environ.get(SCHEDULER_ENV)
+    if args.solver == "kernel" and args.workers is None and not scheduler:
+        # The compiled kernel is parallel over all cores already: one process by default.
+        return LocalExecutor(1, quiet=args.quiet)
     try:
         return make_executor(args.workers, args.scheduler, quiet=args.quiet)
     except ValueError as exc:
@@ -130,8 +152,14 @@ def _report(message: str, args: argparse.Namespace) -> None:
         print(message, file=sys.stderr)
 
 
+def _ranges(args: argparse.Namespace):
+    from jawlab.model.inputs import read_ranges
+
+    return read_ranges(getattr(args, "ranges", None))
+
+
 def cmd_sweep(args: argparse.Namespace) -> None:
-    from .experiments import sweep
+    from jawlab.experiments import sweep
 
     params = _params(args)
     out = _out_dir(args.output)
@@ -141,7 +169,7 @@ def cmd_sweep(args: argparse.Namespace) -> None:
 
 
 def cmd_contributions(args: argparse.Namespace) -> None:
-    from .experiments import contributions
+    from jawlab.experiments import contributions
 
     params = _params(args)
     params.tooth(args.tooth)
@@ -154,19 +182,17 @@ def cmd_contributions(args: argparse.Namespace) -> None:
 
 
 def cmd_sensitivity_oat(args: argparse.Namespace) -> None:
-    from .designs import OAT_PARAMETERS
-    from .experiments import oat
+    from jawlab.experiments import oat
+    from jawlab.model.inputs import select_groups
+    from jawlab.paper.compare import with_flags
 
     params = _params(args)
     params.tooth(args.tooth)
-    chosen = tuple(p.strip() for p in args.parameters.split(",")) if args.parameters else OAT_PARAMETERS
-    unknown = [p for p in chosen if p not in OAT_PARAMETERS]
-    if unknown:
-        raise UsageError(f"--parameters: unknown {unknown[0]!r} (known: {', '.join(OAT_PARAMETERS)})")
+    groups = select_groups(args.parameters, _ranges(args))  # ParameterError names the input
     out = _out_dir(args.out)
     result = oat(params, tooth=args.tooth, solver=args.solver, executor=_executor(args),
-                 store_root=args.cache, parameters=chosen)
-    path = result.write(out)
+                 store_root=args.cache, parameters=groups)
+    path = result.write(out, with_flags(result.table4()))
     stats = result.results.stats
     _report(f"wrote {path} and the raw results in {out} "
             f"({len(result.design)} parameter sets x 256 patterns; "
@@ -176,24 +202,22 @@ def cmd_sensitivity_oat(args: argparse.Namespace) -> None:
 def cmd_sensitivity_global(args: argparse.Namespace) -> None:
     import numpy as np
 
-    from . import global_sensitivity as gsa
-    from .execute import LocalExecutor
+    from jawlab.experiments import global_sensitivity as gsa
 
     params = _params(args)
     params.tooth(args.tooth)
+    factors = gsa.factors_for(args.inputs, _ranges(args))  # ParameterError names the input
     n = args.r if args.method == "morris" else args.n
     second = getattr(args, "second_order", False)
     try:
-        gsa.sample(args.method, gsa.problem(), n=n, seed=args.seed, second_order=second)
+        gsa.sample(args.method, gsa.problem(factors), n=n, seed=args.seed, second_order=second)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    executor = _executor(args)
     out = _out_dir(args.out)
-    # The compiled kernel is parallel over all cores already: one process by default.
-    scheduler = args.scheduler or os.environ.get(SCHEDULER_ENV)
-    executor = (LocalExecutor(1, quiet=args.quiet) if args.workers is None and not scheduler
-                else _executor(args))
     result = gsa.run(args.method, params, tooth=args.tooth, n=n, seed=args.seed,
-                     second_order=second, executor=executor, store_root=args.cache)
+                     second_order=second, inputs=factors, solver=args.solver,
+                     executor=executor, store_root=args.cache)
     name = f"{args.method}.csv"
     result.indices.to_csv(out / name, index=False, float_format="%.6g")
     if result.second_order is not None:
@@ -201,17 +225,31 @@ def cmd_sensitivity_global(args: argparse.Namespace) -> None:
     np.savez_compressed(out / "samples.npz", X=result.X, Y=result.Y,
                         names=np.array(result.spec["names"]),
                         outputs=np.array([f"{a}:{b}" for a, b in gsa.OUTPUTS]))
-    _report(f"wrote {out / name} ({len(result.X)} parameter sets x 256 patterns)", args)
+    _report(f"wrote {out / name} ({len(result.X)} parameter sets x 256 patterns, "
+            f"{len(factors)} inputs)", args)
+
+
+def _add_ranges_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--ranges", metavar="FILE", default=None,
+                   help="TOML file of input ranges merged onto jawlab's (the paper's Table 3, "
+                   "its stiffness ranges, and muscle strength 0.7-1.3); same layout as "
+                   "jawlab/data/sensitivity_ranges.toml")
 
 
 def _register_global(sens_sub) -> None:
-    for method, helptext in (("morris", "Morris elementary-effects screening, all 29 inputs"),
-                             ("sobol", "Sobol' first-order and total indices, all 29 inputs")):
-        p = sens_sub.add_parser(method, help=helptext)
+    for method, helptext in (("morris", "Morris elementary-effects screening"),
+                             ("sobol", "Sobol' first-order and total indices")):
+        p = sens_sub.add_parser(method, help=helptext + " (the paper's 29 inputs, or more)")
         _add_params_options(p)
-        _add_execution_options(p, solver=False)
-        p.add_argument("--tooth", default="M1")
-        p.add_argument("--seed", type=int, default=20040101, help="sampling and bootstrap seed")
+        _add_execution_options(p, solver="kernel")
+        p.add_argument("--tooth", default="M1", help="bite point (default M1)")
+        p.add_argument("--inputs", default="paper",
+                       help="inputs varied: 'paper' (the paper's 29: landmarks and the two "
+                       "stiffnesses), 'all' (adds the four muscle-strength factors, 33), or "
+                       "a comma-separated list of input or group names (default paper)")
+        _add_ranges_option(p)
+        p.add_argument("--seed", type=int, default=20040101,
+                       help="sampling and bootstrap seed (default 20040101)")
         if method == "morris":
             p.add_argument("--r", type=int, default=20, help="trajectories (default 20)")
         else:
@@ -219,7 +257,8 @@ def _register_global(sens_sub) -> None:
                            help="base sample size, a power of two (default 1024)")
             p.add_argument("--second-order", action="store_true",
                            help="also second-order indices (sobol_s2.csv)")
-        p.add_argument("--out", metavar="DIR", required=True)
+        p.add_argument("--out", metavar="DIR", required=True,
+                       help="output folder (morris.csv or sobol.csv, samples.npz)")
         p.set_defaults(func=cmd_sensitivity_global)
 
 
@@ -245,8 +284,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("peaks", help="peak forces over the 256 muscle patterns")
     _add_params_options(p)
     p.add_argument("--teeth", default="all", help="'all' or a list such as M1,P3 (default all)")
-    p.add_argument("--solver", choices=("static", "dynamic"), default="static")
-    p.add_argument("--format", choices=("table", "csv", "json"), default="table")
+    _add_solver_option(p)
+    p.add_argument("--format", choices=("table", "csv", "json"), default="table",
+                   help="output format (default table)")
     p.add_argument("--threads", type=int, default=None, help="MuJoCo threads (default: all cores)")
     p.add_argument("-o", "--output", metavar="FILE")
     p.set_defaults(func=cmd_peaks)
@@ -254,15 +294,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sweep", help="peaks at every tooth, tooth and both TMJs (Figs 2-4)")
     _add_params_options(p)
     _add_execution_options(p)
-    p.add_argument("-o", "--output", metavar="DIR", default="results/sweep")
+    p.add_argument("-o", "--output", metavar="DIR", default="results/sweep",
+                   help="output folder for sweep.csv (default results/sweep)")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("contributions",
                        help="muscle contributions by stepwise regression (Figs 5-6)")
     _add_params_options(p)
     _add_execution_options(p)
-    p.add_argument("--tooth", default="M1")
-    p.add_argument("-o", "--output", metavar="DIR", default="results/contributions")
+    p.add_argument("--tooth", default="M1", help="bite point (default M1)")
+    p.add_argument("-o", "--output", metavar="DIR", default="results/contributions",
+                   help="output folder (default results/contributions)")
     p.set_defaults(func=cmd_contributions)
 
     sens = sub.add_parser("sensitivity", help="sensitivity analyses (one-at-a-time, global)")
@@ -270,22 +312,21 @@ def build_parser() -> argparse.ArgumentParser:
     p = sens_sub.add_parser("oat", help="the paper's one-at-a-time design (Table 4)")
     _add_params_options(p)
     _add_execution_options(p)
-    p.add_argument("--tooth", default="M1")
+    p.add_argument("--tooth", default="M1", help="bite point (default M1)")
     p.add_argument("--parameters", default=None,
-                   help="comma-separated subset of the Table 4 inputs (default: all 11)")
-    p.add_argument("--out", metavar="DIR", required=True)
+                   help="rows of the design: 'paper' (the paper's 11 Table 4 inputs), 'all' "
+                   "(adds the muscle-strength rows beyond the paper's table) or a "
+                   "comma-separated list of row names (default paper)")
+    _add_ranges_option(p)
+    p.add_argument("--out", metavar="DIR", required=True,
+                   help="output folder (table4.csv, peaks.csv, design.csv, raw.npz)")
     p.set_defaults(func=cmd_sensitivity_oat)
     _register_global(sens_sub)
 
-    for register in _EXTRA_COMMANDS:
-        register(sub)
+    from jawlab.book.build import add_notebook_command
+
+    add_notebook_command(sub)
     return parser
-
-
-#: Later modules add their sub-commands here (``jawlab notebook``).
-_EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
-
-from . import book as _book  # noqa: E402, F401  (registers `jawlab notebook`)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

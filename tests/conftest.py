@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from jawlab.params import default_params
-from jawlab.solvers import solve_teeth
+from jawlab.model.params import default_params
+from jawlab.solvers.registry import solve_teeth
 
 
 @pytest.fixture(scope="session")

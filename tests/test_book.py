@@ -17,11 +17,18 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from jawlab import book, experiments, plotting, published, report
-from jawlab import reproduction_report as rr
+from jawlab.book import build as book
+from jawlab import experiments
+from jawlab.experiments import stiffness as stiff
+from jawlab.model.drawing import jaw_drawing
+from jawlab.model.inputs import paper_groups
+from jawlab.book import plotting
+from jawlab.paper import published
+from jawlab.book import tables as report
+from jawlab.paper import scorecard as rr
 from jawlab.cli import main
-from jawlab.execute import LocalExecutor
-from jawlab.params import default_params, load_params
+from jawlab.experiments.execute import LocalExecutor
+from jawlab.model.params import default_params, load_params
 
 ROOT = Path(__file__).resolve().parents[1]
 HTML = ROOT / "_build" / "html"
@@ -98,7 +105,7 @@ def test_parameter_coercion():
 # ------------------------------------------------------------------ Fig. 1 from MuJoCo
 def test_fig1_geometry_is_read_from_the_compiled_model():
     params = default_params()
-    drawing = plotting.jaw_drawing(params, "P4")
+    drawing = jaw_drawing(params, "P4")
     assert len(drawing.muscles) == 8 and {"tmj_left", "tmj_right", "food"} == set(drawing.springs)
     for muscle, side, path, _ in drawing.muscles:
         if side == "left":
@@ -305,8 +312,8 @@ def test_input_checks_fail_when_an_input_differs_from_the_paper():
     params = default_params()
     assert all(c.holds for c in rr.table1_checks(params))
     assert all(c.holds for c in rr.table2_checks(params))
-    assert all(c.holds for c in rr.table3_checks(params))
-    assert all(c.holds for c in rr.fig1_checks(params, "M1"))
+    assert all(c.holds for c in rr.table3_checks(paper_groups()))
+    assert all(c.holds for c in rr.fig1_checks(params, jaw_drawing(params, "M1")))
     changed = params.replace(**{"muscles.masseter.max_force": 331.0,
                                 "teeth.M2": [2.61, -4.03, 4.28]})
     assert [c.holds for c in rr.table1_checks(changed)].count(False) == 1
@@ -315,7 +322,7 @@ def test_input_checks_fail_when_an_input_differs_from_the_paper():
     printed = rr.published_table3()
     printed["landmarks"]["masseter_origin"]["half_range"] = [1.0, 1.0, 1.0]
     printed["simulations_over"] = 70000
-    assert [c.holds for c in rr.table3_checks(params, printed)].count(False) == 2
+    assert [c.holds for c in rr.table3_checks(paper_groups(), printed)].count(False) == 2
 
 
 def _printed_as_ours(printed: pd.DataFrame) -> pd.DataFrame:
@@ -402,6 +409,7 @@ def test_contribution_statements_and_their_flips(contribution_table):
 def test_scorecard_counts_and_marks(sweep_peaks, contribution_table):
     printed = published.table4()
     checks = rr.paper_checks(default_params(), peaks=sweep_peaks,
+                             drawing=jaw_drawing(default_params(), "M1"), groups=paper_groups(),
                              table4=_printed_as_ours(printed), printed=printed,
                              contributions=contribution_table)
     card = rr.scorecard(checks).set_index("item")
@@ -415,32 +423,32 @@ def test_scorecard_counts_and_marks(sweep_peaks, contribution_table):
 def test_discussion_claims_on_computed_and_printed_rows(store, sweep_peaks):
     params = default_params()
     printed = published.table4()
-    demo = rr.stiffness_demo(params, factors=(0.25, 1.0, 4.0),
+    demo = experiments.stiffness_demo(params, factors=(0.25, 1.0, 4.0),
                              executor=LocalExecutor(quiet=True), store_root=store)
-    loads = rr.total_tmj_load(rr.sweep_forces(params, executor=LocalExecutor(quiet=True),
+    loads = experiments.total_tmj_load(experiments.sweep_forces(params, executor=LocalExecutor(quiet=True),
                                               store_root=store))
     assert loads.loc[loads.occlusal_sum_N.idxmax(), "tooth"] in rr.INCISORS
     oat = experiments.oat(params, executor=LocalExecutor(quiet=True), store_root=store,
                           parameters=("tmj_stiffness", "food_stiffness")).table4()
-    got = _by_short(rr.discussion_checks(sweep_peaks, loads, oat, printed, demo))
+    got = _by_short(rr.discussion_checks(sweep_peaks, loads, oat, printed, stiff.stiffness_ranges(demo)))
     assert got["M1 occlusal force"] and got["working side about half"]
     assert got["total joint load highest at incisors"]
     assert got["retraction sensitive to TMJ stiffness"] and not got["food stiffness harmless"]
     # With the printed table as ours, the printed food row (no effect) passes the same test.
     ours = _printed_as_ours(printed).assign(percent=lambda t: t.percent.astype(float))
-    assert _by_short(rr.discussion_checks(sweep_peaks, loads, ours, printed, demo))[
+    assert _by_short(rr.discussion_checks(sweep_peaks, loads, ours, printed, stiff.stiffness_ranges(demo)))[
         "food stiffness harmless"]
 
 
 def test_stiffness_demonstration_only_the_ratio_matters_to_first_order(store):
-    demo = rr.stiffness_demo(default_params(), factors=(0.5, 1.0, 2.0),
+    demo = experiments.stiffness_demo(default_params(), factors=(0.5, 1.0, 2.0),
                              executor=LocalExecutor(quiet=True), store_root=store)
-    both = rr.largest_change(demo, "both", "tooth")
-    food = rr.largest_range(demo, "food", "tooth")
-    tmj = rr.largest_range(demo, "tmj", "tooth")
+    both = stiff.largest_change(demo, "both", "tooth")
+    food = stiff.largest_range(demo, "food", "tooth")
+    tmj = stiff.largest_range(demo, "tmj", "tooth")
     assert both < 5.0 < 20.0 < min(food, tmj)
-    assert rr.ratio_difference(demo)["tooth"] < 0.2 * food
-    effects = rr.stiffness_effects(demo)
+    assert stiff.ratio_difference(demo)["tooth"] < 0.2 * food
+    effects = stiff.stiffness_effects(demo)
     assert set(effects.case) == set(rr.STIFFNESS_CASES) and 1.0 not in set(effects.factor)
 
 

@@ -1,4 +1,4 @@
-"""The tables and summaries of the two sensitivity chapters (jawlab.sensitivity_report),
+"""The tables and summaries of the two sensitivity chapters (jawlab.book.sensitivity_tables),
 on a reduced one-at-a-time run, a tiny Sobol' run and small hand-made index tables."""
 
 import matplotlib
@@ -9,12 +9,12 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
-from jawlab import global_sensitivity as gsa  # noqa: E402
-from jawlab import published  # noqa: E402
-from jawlab import sensitivity_plots as splots  # noqa: E402
-from jawlab import sensitivity_report as sr  # noqa: E402
-from jawlab.designs import oat_design  # noqa: E402
-from jawlab.execute import LocalExecutor  # noqa: E402
+from jawlab.experiments import global_sensitivity as gsa# noqa: E402
+from jawlab.paper import published# noqa: E402
+from jawlab.book import sensitivity_plots as splots# noqa: E402
+from jawlab.book import sensitivity_tables as sr# noqa: E402
+from jawlab.experiments.designs import oat_design  # noqa: E402
+from jawlab.experiments.execute import LocalExecutor  # noqa: E402
 from jawlab.experiments import OATResult, oat  # noqa: E402
 
 DASH = sr.NO_BREAK_DASH
@@ -263,7 +263,7 @@ def test_tiny_sobol_run_feeds_the_tables(params, tmp_path):
     table = sr.sobol_table(result.indices)
     np.testing.assert_allclose(table.interaction, table.ST - table.S1)
     assert set(table.output) >= {"Tooth, retractive", "Right TMJ, occlusal"}
-    inputs = sr.global_inputs(params, result.spec)
+    inputs = sr.global_inputs(params, gsa.factors_for())
     assert len(inputs) == 29
     tmj = inputs.set_index("input").loc["tmj_stiffness"]
     assert tmj.distribution == "log-uniform" and tmj.unit == "N/m"

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from jawlab.cli import main
-from jawlab.params import default_params_text
+from jawlab.model.params import default_params_text
 
 
 def run(capsys, *argv):

@@ -5,7 +5,7 @@ import time
 
 import pytest
 
-from jawlab.execute import DaskExecutor, ExecutionError, LocalExecutor, make_executor
+from jawlab.experiments.execute import DaskExecutor, ExecutionError, LocalExecutor, make_executor
 from jawlab.experiments import oat
 
 pytestmark = pytest.mark.cluster

@@ -4,21 +4,22 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from jawlab import published
+from jawlab.paper import published
 from jawlab.cli import main
-from jawlab.designs import OAT_PARAMETERS, oat_design, paper_ranges
-from jawlab.execute import LocalExecutor
+from jawlab.experiments.designs import OAT_PARAMETERS, oat_design
+from jawlab.model.inputs import paper_groups
+from jawlab.paper.compare import compare_table4
+from jawlab.experiments.execute import LocalExecutor
 from jawlab.experiments import (
-    compare_table4,
     contributions,
     oat,
     solve_cases,
     sweep,
     table4_from_raw,
 )
-from jawlab.peaks import peak_table
-from jawlab.solvers import solve_teeth
-from jawlab.stats import stepwise
+from jawlab.solvers.peaks import peak_table
+from jawlab.solvers.registry import solve_teeth
+from jawlab.experiments.regression import stepwise
 
 
 @pytest.fixture(scope="module")
@@ -32,9 +33,9 @@ def test_oat_design_is_the_papers(params):
     assert len(design) == 1 + 9 * 27 + 2 * 5  # best estimate, landmark grids, stiffness levels
     counts = pd.Series([s.parameter for s in design]).value_counts()
     assert counts["temporalis_origin"] == 27 and counts["food_stiffness"] == 5
-    ranges = paper_ranges()
-    assert ranges.half_range["temporalis_origin"] == (1.0, 2.0, 2.0)
-    assert ranges.levels["tmj_stiffness"] == (25e3, 50e3, 100e3, 200e3, 400e3)
+    groups = {g.name: g for g in paper_groups()}
+    assert groups["temporalis_origin"].entry["half_range"] == [1.0, 2.0, 2.0]
+    assert groups["tmj_stiffness"].levels == (25e3, 50e3, 100e3, 200e3, 400e3)
     corner = next(s for s in design if s.label == "dx=-1,dy=-2,dz=-2 cm")
     moved = corner.apply(params)
     np.testing.assert_allclose(moved.origin("temporalis") - params.origin("temporalis"),
@@ -87,7 +88,7 @@ def test_raw_results_rederive_table4(full_oat, tmp_path):
     full_oat.write(tmp_path)
     written = pd.read_csv(tmp_path / "table4.csv")
     assert list(written.columns) == ["parameter", "location", "direction", "min_N", "max_N",
-                                     "best_N", "percent", "flag"]
+                                     "best_N", "percent"]
     assert set(written.parameter) == set(OAT_PARAMETERS)
     assert set(written.location) == {"tooth", "tmj_left", "tmj_right"}
     pd.testing.assert_frame_equal(table4_from_raw(tmp_path), full_oat.table4())
@@ -139,7 +140,7 @@ def test_other_inputs_never_read_stored_chunks(params, tmp_path):
 
 
 def test_a_failed_write_leaves_no_chunk(params, tmp_path, monkeypatch):
-    import jawlab.store as store
+    import jawlab.experiments.store as store
 
     def broken(fh, **arrays):
         fh.write(b"half a chunk")

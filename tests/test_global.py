@@ -4,11 +4,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from jawlab import global_sensitivity as gsa
+from jawlab.experiments import global_sensitivity as gsa
 from jawlab.cli import main
-from jawlab.execute import DaskExecutor, LocalExecutor
-from jawlab.peaks import peak_table
-from jawlab.solvers import solve_teeth
+from jawlab.experiments.execute import DaskExecutor, LocalExecutor
+from jawlab.solvers.peaks import peak_table
+from jawlab.solvers.registry import solve_teeth
 
 ISHIGAMI = {"num_vars": 3, "names": ["x1", "x2", "x3"], "bounds": [[-np.pi, np.pi]] * 3}
 # Analytic indices of the Ishigami function with a = 7, b = 0.1.

@@ -6,14 +6,14 @@ import numba
 import numpy as np
 import pytest
 
-from jawlab import kernel
-from jawlab.balance import net_wrench
-from jawlab.compiled import CompiledJaw, rotvec_to_quat
-from jawlab.equilibrium import NotSettledError
-from jawlab.params import DEFAULT_TEETH, MUSCLE_NAMES, ParameterError, default_params
-from jawlab.patterns import activations
-from jawlab.peaks import DIRECTIONS, LOCATIONS, directional
-from jawlab.static import solve_static_many
+from jawlab.solvers import kernel
+from jawlab.solvers.balance import net_wrench
+from jawlab.model.compiled import CompiledJaw, rotvec_to_quat
+from jawlab.solvers.result import NotSettledError
+from jawlab.model.params import DEFAULT_TEETH, MUSCLE_NAMES, ParameterError, default_params
+from jawlab.model.patterns import activations
+from jawlab.model.directions import DIRECTIONS, LOCATIONS, directional
+from jawlab.solvers.static import solve_static_many
 
 FORCES = ("food", "tmj_left", "tmj_right")
 #: Sellers & Crompton (2004) Table 4, best estimate at M1 (whole newtons).
@@ -122,7 +122,7 @@ def test_matches_mujoco_static_solver(random_cases):
 
 
 def test_equilibria_balance_in_plain_numpy(random_cases):
-    """Net force and moment recomputed by jawlab.balance at the returned pose vanish."""
+    """Net force and moment recomputed by jawlab.solvers.balance at the returned pose vanish."""
     cases, packed, activation = random_cases
     ours = kernel.solve_equilibria(packed[:4], activation)
     for i, (p, tooth) in enumerate(cases[:4]):

@@ -1,9 +1,9 @@
 import mujoco
 import numpy as np
 
-from jawlab.compiled import CompiledJaw
-from jawlab.model import build_mjcf, export_xml
-from jawlab.patterns import ACTUATORS
+from jawlab.model.compiled import CompiledJaw
+from jawlab.model.mjcf import build_mjcf, export_xml
+from jawlab.model.patterns import ACTUATORS
 
 
 def test_export_loads_in_plain_mujoco(tmp_path, params):

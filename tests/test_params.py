@@ -4,7 +4,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from jawlab.params import (
+from jawlab.model.params import (
     DEFAULT_TEETH,
     ParameterError,
     default_params,

@@ -3,7 +3,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from jawlab import published
+from jawlab.paper import published
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "paper" / "table4_published.csv"
 

@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from jawlab import published
-from jawlab.balance import net_wrench, spring_forces
-from jawlab.compiled import CompiledJaw
-from jawlab.dynamic import DynamicOptions, solve_dynamic
-from jawlab.equilibrium import NotSettledError
-from jawlab.patterns import ACTUATORS, activations, mirror_pattern
-from jawlab.peaks import peak_table
-from jawlab.static import StaticOptions, solve_static
+from jawlab.paper import published
+from jawlab.solvers.balance import net_wrench, spring_forces
+from jawlab.model.compiled import CompiledJaw
+from jawlab.solvers.dynamic import DynamicOptions, solve_dynamic
+from jawlab.solvers.result import NotSettledError
+from jawlab.model.patterns import ACTUATORS, activations, mirror_pattern
+from jawlab.solvers.peaks import peak_table
+from jawlab.solvers.static import StaticOptions, solve_static
 
 
 def _published_best(location):
@@ -71,7 +71,7 @@ def test_idle_jaw_carries_its_weight(static_all, params):
 
 @pytest.fixture(scope="module")
 def midline():
-    from jawlab.params import load_params
+    from jawlab.model.params import load_params
 
     params = load_params(overrides=["teeth.MID=[0.0, -4.89, 7.55]"])
     return solve_static(CompiledJaw(params, "MID"), activations())
@@ -132,8 +132,8 @@ def test_fractional_activation_is_between_on_and_off(params):
 def test_a_turned_over_root_is_refused(params, static_all):
     """A pose rotated by more than 1 rad solves the equations but is not the jaw's
     equilibrium; it must be an error, not a number."""
-    from jawlab.compiled import rotvec_to_quat
-    from jawlab.static import equilibria_from
+    from jawlab.model.compiled import rotvec_to_quat
+    from jawlab.solvers.static import equilibria_from
 
     jaw = CompiledJaw(params, "M1")
     eq = static_all[5]
@@ -151,9 +151,9 @@ def test_analytic_newton_step_matches_a_finite_difference_step(params, static_al
     residual both undo a small displacement from the root, to second order.  (Treating the
     body-frame moment as a world-frame one would leave an error of about the rotation
     times the step, ~3e-7 here.)"""
-    from jawlab import kernel
-    from jawlab.compiled import integrate_free
-    from jawlab.static import ResidualEvaluator, _fd_steps
+    from jawlab.solvers import kernel
+    from jawlab.model.compiled import integrate_free
+    from jawlab.solvers.static import ResidualEvaluator, _fd_steps
 
     jaw = CompiledJaw(params, "P4")
     eq = next(e for e in static_all if e.tooth == "P4")
@@ -186,8 +186,8 @@ def test_force_read_off_the_motion_is_mujocos_residual(params):
     import mujoco
     import mujoco.rollout
 
-    from jawlab.dynamic import _ramp, _residual_from_step, dynamic_model
-    from jawlab.static import ResidualEvaluator
+    from jawlab.solvers.dynamic import _ramp, _residual_from_step, dynamic_model
+    from jawlab.solvers.static import ResidualEvaluator
 
     jaw = CompiledJaw(params, "M2")
     model = dynamic_model(jaw)
@@ -223,9 +223,9 @@ def test_step_map_is_one_mujoco_step_of_the_linearised_jaw(params):
     import mujoco
     import mujoco.rollout
 
-    from jawlab.compiled import integrate_free
-    from jawlab.dynamic import dynamic_model, step_map
-    from jawlab.static import rest_stiffness
+    from jawlab.model.compiled import integrate_free
+    from jawlab.solvers.dynamic import dynamic_model, step_map
+    from jawlab.solvers.static import rest_stiffness
 
     jaw = CompiledJaw(params, "I2")
     model = dynamic_model(jaw)
@@ -249,8 +249,8 @@ def test_step_map_is_one_mujoco_step_of_the_linearised_jaw(params):
 def test_settling_schedule_is_stable_under_every_pattern(params):
     """Designed on a sample of loads, the schedule must contract the linearised jaw under
     all 256 patterns at every tooth (an unstable pattern would never settle)."""
-    from jawlab.dynamic import dynamic_model, steps_per_decade
-    from jawlab.static import rest_stiffness
+    from jawlab.solvers.dynamic import dynamic_model, steps_per_decade
+    from jawlab.solvers.static import rest_stiffness
 
     jaws = [CompiledJaw(params, t) for t in params.teeth]
     stiffness = rest_stiffness(jaws, activations())
@@ -264,8 +264,8 @@ def test_stiffness_measured_on_mujoco_is_the_analytic_one(params):
     """The settling schedule's input: finite differences of the MuJoCo residual at the
     unloaded pose equal the analytic stiffness (springs, plus the muscles' follower-force
     terms when active), for the idle jaw and under load."""
-    from jawlab import kernel
-    from jawlab.static import rest_stiffness
+    from jawlab.solvers import kernel
+    from jawlab.solvers.static import rest_stiffness
 
     jaw = CompiledJaw(params, "C1")
     rows = activations()[[0, 77, 255]]

@@ -1,0 +1,7 @@
+"""The book: labels and display thresholds, tables, figures and glue helpers for the
+notebooks, and the papermill + Jupyter Book build (:mod:`jawlab.book.build`).
+
+It takes results and shapes them for a page: it never imports MuJoCo, numba or dask
+and calls no solver.  Imports :mod:`jawlab.model` (its pure parts) and
+:mod:`jawlab.paper`.
+"""

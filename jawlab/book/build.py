@@ -1,0 +1,609 @@
+"""The book: execute the notebooks with papermill, then build them with Jupyter Book 1.x.
+
+``python -m jawlab.book build`` (what ``make book`` runs)
+
+1. copies the book's sources (``_config.yml``, ``_toc.yml``, ``references.bib``,
+   ``book/``) into ``_build/executed/`` and executes every notebook of
+   ``notebooks/`` there with papermill at its defaults (the committed notebooks
+   are never written to).  Every notebook of a build shares one results store,
+   ``_build/cache/`` (``$JAWLAB_CACHE`` in its kernel), emptied at the start of
+   the build: a result one chapter computes, another reads.  Notebooks run
+   ``workers`` at a time in dependency order (:data:`RUNS_AFTER`): the chapters
+   that compute start first, the ones that summarise them (the scorecard, the
+   discussion) only once the chapters whose results they read have finished;
+2. runs ``jupyter-book build`` on that tree with ``-W -n --keep-going`` (any
+   warning fails the build; myst-nb does not execute anything,
+   ``execute_notebooks: off``), which writes ``_build/html/index.html``;
+3. checks the HTML: no error output, no traceback, no stderr, nothing fetched
+   from the network.
+
+``jawlab notebook NAME -p KEY VALUE ... -o OUTDIR`` reruns one notebook (or
+``all`` of them, i.e. the whole book) with other parameters into OUTDIR:
+``OUTDIR/NAME.ipynb`` (executed), ``OUTDIR/tables/*.csv`` and the HTML pages in
+``OUTDIR/html/``; its results store is ``OUTDIR/cache/`` (kept, so a rerun into the same
+folder resumes) unless ``$JAWLAB_CACHE`` names another.  Bad input (an unknown notebook or
+parameter name, a parameter value jawlab rejects) exits with status 2 and one line.
+
+The notebooks themselves hand their numbers, figures and tables to the prose
+through :mod:`jawlab.book.pages`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import io
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import tokenize
+from collections.abc import Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+from jawlab.book.pages import (
+    TABLE_DIR,  # the CSVs the notebooks write, next to each executed notebook
+)
+from jawlab.errors import BookError, UsageError
+
+NOTEBOOK_DIR = "notebooks"
+BOOK_FILES = ("_config.yml", "_toc.yml", "references.bib")
+BOOK_DIRS = ("book", "_static")
+REFERENCES_PAGE = "book/references"  # the page holding the bibliography
+#: Every notebook's parameters cell defines at least these (papermill's ``parameters`` tag).
+COMMON_PARAMETERS = ("params_file", "overrides", "tooth", "solver", "workers", "scheduler")
+CELL_TIMEOUT = 900  # s, per notebook cell
+CACHE_DIR = "cache"  # the results store of a build (_build/cache) or of a rerun (OUTDIR/cache)
+CACHE_ENV = "JAWLAB_CACHE"  # read by jawlab.experiments.store.default_root in every kernel
+#: Notebooks that summarise results other chapters compute: each starts only once the
+#: notebooks listed have finished, and then reads their results from the shared store
+#: instead of computing them again.  (Those not listed depend on nothing.)
+RUNS_AFTER: dict[str, tuple[str, ...]] = {
+    "scorecard": ("sensitivity", "contributions", "peaks", "validation", "model"),
+    "discussion": ("sensitivity", "global", "peaks", "validation"),
+}
+#: The longest-running chapters: started first, so that the others fill in beside them.
+START_FIRST = ("sensitivity", "global")
+
+
+def _usage_error(message: str) -> Exception:
+    return UsageError(message)
+
+
+# ------------------------------------------------------------------ the project
+def project_root(start: Path | None = None) -> Path:
+    """The source tree holding ``_toc.yml`` and ``notebooks/``: the current directory or
+    one of its parents, else the checkout jawlab is installed from (editable install)."""
+    candidates = []
+    here = (start or Path.cwd()).resolve()
+    candidates += [here, *here.parents]
+    candidates.append(Path(__file__).resolve().parents[2])
+    for c in candidates:
+        if (c / "_toc.yml").is_file() and (c / NOTEBOOK_DIR).is_dir():
+            return c
+    raise _usage_error(
+        "cannot find the book's sources (_toc.yml and notebooks/); run from a jawlab checkout"
+    )
+
+
+def notebook_names(root: Path) -> list[str]:
+    """Names of the book's notebooks (``notebooks/NAME.ipynb``)."""
+    return sorted(p.stem for p in (root / NOTEBOOK_DIR).glob("*.ipynb"))
+
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    default: Any
+    help: str
+
+
+def notebook_parameters(path: Path) -> dict[str, Parameter]:
+    """The assignments of the notebook's cell tagged ``parameters``, with their literal
+    defaults and the trailing comment of each line as help."""
+    import nbformat
+
+    nb = nbformat.read(path, as_version=4)
+    cell = next((c for c in nb.cells if c.cell_type == "code"
+                 and "parameters" in c.get("metadata", {}).get("tags", [])), None)
+    if cell is None:
+        raise BookError(f"{path}: no cell tagged 'parameters'")
+    source = cell.source
+    comments = {}
+    for tok in tokenize.generate_tokens(io.StringIO(source).readline):
+        if tok.type == tokenize.COMMENT:
+            comments[tok.start[0]] = tok.string.lstrip("#").strip()
+    out = {}
+    for node in ast.parse(source).body:
+        if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(
+                node.targets[0], ast.Name):
+            name = node.targets[0].id
+            try:
+                default = ast.literal_eval(node.value)
+            except ValueError as exc:
+                raise BookError(f"{path}: parameter {name} is not a literal") from exc
+            out[name] = Parameter(name, default, comments.get(node.lineno, ""))
+    return out
+
+
+# ------------------------------------------------------------------ parameters
+def coerce_value(param: Parameter, text: str) -> Any:
+    """A ``-p KEY VALUE`` string as the type of the parameter's default.
+
+    Lists take one item per ``-p`` (so ``-p overrides tmj.stiffness=5e4`` may be repeated);
+    a default of ``None`` takes a Python literal if the text is one, else the text.
+    """
+    default = param.default
+    if isinstance(default, bool):
+        if text.lower() in {"true", "1", "yes"}:
+            return True
+        if text.lower() in {"false", "0", "no"}:
+            return False
+        raise _usage_error(f"-p {param.name}: expected true or false, got {text!r}")
+    if isinstance(default, int | float):
+        try:
+            return type(default)(text) if isinstance(default, float) else int(text)
+        except ValueError:
+            raise _usage_error(
+                f"-p {param.name}: expected {type(default).__name__}, got {text!r}") from None
+    if isinstance(default, str):
+        return text
+    if text == "None":
+        return None
+    try:
+        value = ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return text
+    return value if isinstance(value, int | float | bool | str) else text
+
+
+def collect_parameters(
+    declared: Mapping[str, Parameter],
+    pairs: Sequence[Sequence[str]] = (),
+    *,
+    params_file: str | None = None,
+    sets: Sequence[str] = (),
+) -> dict[str, Any]:
+    """Parameter values from ``-p KEY VALUE`` pairs, ``--params`` and ``--set``.
+
+    Only parameters that differ from the notebook's defaults are returned (papermill
+    injects exactly those).  Unknown names are usage errors.
+    """
+    values: dict[str, Any] = {}
+    for key, text in pairs:
+        if key not in declared:
+            known = ", ".join(declared)
+            raise _usage_error(f"-p {key}: unknown parameter (known: {known})")
+        param = declared[key]
+        if isinstance(param.default, list):
+            values.setdefault(key, list(param.default)).append(text)
+        else:
+            values[key] = coerce_value(param, text)
+    if params_file is not None:
+        values["params_file"] = params_file
+    if sets:
+        values["overrides"] = [*values.get("overrides", declared["overrides"].default), *sets]
+    if values.get("params_file") is not None:
+        # The kernel runs in the output folder: make a relative path absolute here.
+        values["params_file"] = str(Path(values["params_file"]).expanduser().resolve())
+    return values
+
+
+def check_values(values: Mapping[str, Any], defaults: Mapping[str, Parameter]) -> None:
+    """Reject, before any kernel starts, values that jawlab itself would reject."""
+    from jawlab.model.params import load_params
+    from jawlab.solvers.registry import SOLVERS
+
+    def value(name: str) -> Any:
+        return values[name] if name in values else defaults[name].default
+
+    params = load_params(value("params_file"), value("overrides"))  # ParameterError -> exit 2
+    params.tooth(value("tooth"))
+    if value("solver") not in SOLVERS:
+        raise _usage_error(f"-p solver: {value('solver')!r} is not one of {', '.join(SOLVERS)}")
+    workers = value("workers")
+    if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool)
+                                or workers < 1):
+        raise _usage_error(f"-p workers: expected a positive integer or None, got {workers!r}")
+
+
+# ------------------------------------------------------------------ execution
+def _kernel_environment() -> None:
+    """Kernels started from here run this interpreter (the venv's), quietly."""
+    share = str(Path(sys.prefix) / "share" / "jupyter")
+    paths = os.environ.get("JUPYTER_PATH", "")
+    if share not in paths.split(os.pathsep):
+        os.environ["JUPYTER_PATH"] = os.pathsep.join(p for p in (share, paths) if p)
+    os.environ.setdefault("PYDEVD_DISABLE_FILE_VALIDATION", "1")  # debugpy's frozen-module note
+    os.environ["MPLBACKEND"] = "module://matplotlib_inline.backend_inline"
+
+
+def execute_notebook(src: Path, dst: Path, parameters: Mapping[str, Any] | None = None,
+                     env: Mapping[str, str] | None = None) -> tuple[str | None, float]:
+    """Execute ``src`` into ``dst`` (cwd: dst's folder), with ``env`` added to the kernel's
+    environment.  Returns (None on success, else one line; seconds taken)."""
+    import papermill
+    from papermill.exceptions import PapermillExecutionError
+
+    _kernel_environment()
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    saved = {k: os.environ.get(k) for k in (env or {})}
+    os.environ.update(env or {})  # the kernel inherits this process's environment
+    t0 = time.perf_counter()
+    try:
+        papermill.execute_notebook(
+            str(src), str(dst), parameters=dict(parameters or {}), cwd=str(dst.parent),
+            kernel_name="python3", progress_bar=False, log_output=False,
+            request_save_on_cell_execute=False, execution_timeout=CELL_TIMEOUT,
+            # The kernel's own log (e.g. ipykernel's note on local TCP sockets) is noise here.
+            extra_arguments=["--IPKernelApp.log_level=CRITICAL"],
+        )
+    except PapermillExecutionError as exc:
+        error = f"{src.stem}: cell {exc.exec_count} raised {exc.ename}: {exc.evalue} (see {dst})"
+        return error, time.perf_counter() - t0
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+    return None, time.perf_counter() - t0
+
+
+def execution_order(names: Sequence[str],
+                    after: Mapping[str, Sequence[str]] | None = None) -> list[str]:
+    """``names`` in an order that respects ``after`` (default :data:`RUNS_AFTER`; a
+    dependency not among ``names`` is ignored): :data:`START_FIRST` first, then the rest in
+    the order given.  Raises :class:`BookError` on a cycle."""
+    after = RUNS_AFTER if after is None else after
+    rank = {n: (START_FIRST.index(n) if n in START_FIRST else len(START_FIRST), i)
+            for i, n in enumerate(names)}
+    needs = {n: {d for d in after.get(n, ()) if d in rank and d != n} for n in names}
+    order: list[str] = []
+    while len(order) < len(names):
+        ready = [n for n in names if n not in order and needs[n] <= set(order)]
+        if not ready:
+            raise BookError("notebooks depend on each other in a cycle: "
+                            + ", ".join(n for n in names if n not in order))
+        order.append(min(ready, key=rank.__getitem__))
+    return order
+
+
+def execute_all(jobs: Sequence[tuple[Path, Path, Mapping[str, Any]]], workers: int, *,
+                after: Mapping[str, Sequence[str]] | None = None,
+                env: Mapping[str, str] | None = None, report=None) -> dict[str, float]:
+    """Execute notebooks, ``workers`` at a time, each starting only once the notebooks it
+    runs after (``after``, default :data:`RUNS_AFTER`; names are the executed files' stems)
+    have finished.  ``env`` is added to every kernel's environment; ``report(name, seconds,
+    error)`` is called as each one ends.  Returns the seconds each took; raises
+    :class:`BookError` listing the failures (a notebook whose dependency failed still runs:
+    it computes what the store lacks)."""
+    from jawlab.book.build import execute_notebook  # by its importable name, also under ``-m``
+
+    by_name = {dst.stem: (src, dst, dict(params)) for src, dst, params in jobs}
+    order = execution_order(list(by_name), after)
+    after = RUNS_AFTER if after is None else after
+    needs = {n: {d for d in after.get(n, ()) if d in by_name and d != n} for n in order}
+    seconds: dict[str, float] = {}
+    errors: list[str] = []
+
+    def finished(name: str, result: tuple[str | None, float]) -> None:
+        error, took = result
+        seconds[name] = took
+        if error:
+            errors.append(error)
+        if report is not None:
+            report(name, took, error)
+
+    if workers <= 1 or len(order) <= 1:
+        for name in order:
+            finished(name, execute_notebook(*by_name[name], env))
+    else:
+        done: set[str] = set()
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+            running: dict = {}
+            waiting = list(order)
+            while waiting or running:
+                for name in [n for n in waiting if needs[n] <= done][: workers - len(running)]:
+                    waiting.remove(name)
+                    running[pool.submit(execute_notebook, *by_name[name], env)] = name
+                complete, _ = wait(running, return_when=FIRST_COMPLETED)
+                for future in complete:
+                    name = running.pop(future)
+                    finished(name, future.result())
+                    done.add(name)
+    if errors:
+        raise BookError("; ".join(errors))
+    return seconds
+
+
+def _print_timing(name: str, seconds: float, error: str | None) -> None:
+    print(f"jawlab.book: {'FAILED' if error else 'executed'} {name} in {seconds:.0f} s",
+          flush=True)
+
+
+def default_workers(n: int) -> int:
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(n, cores))
+
+
+# ------------------------------------------------------------------ Jupyter Book
+def _copy_sources(root: Path, staging: Path) -> None:
+    staging.mkdir(parents=True, exist_ok=True)
+    for name in BOOK_FILES:
+        shutil.copy2(root / name, staging / name)
+    for name in BOOK_DIRS:
+        shutil.copytree(root / name, staging / name, dirs_exist_ok=True)
+
+
+def jupyter_book(src: Path, path_output: Path, *, strict: bool, log: Path | None = None
+                 ) -> tuple[Path, str]:
+    """``jupyter-book build SRC --path-output OUT`` (fresh environment); returns the HTML
+    folder (``OUT/_build/html``) and the build's output.  ``strict`` adds ``-W -n --keep-going``."""
+    cmd = [sys.executable, "-c",
+           "import sys; from jupyter_book.cli.main import main; sys.exit(main())",
+           "build", str(src), "--path-output", str(path_output), "--all"]
+    if strict:
+        cmd += ["-W", "-n", "--keep-going"]
+    env = dict(os.environ, PYDEVD_DISABLE_FILE_VALIDATION="1")
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    output = proc.stdout + proc.stderr
+    if log is not None:
+        log.write_text(output, "utf-8")
+    html = path_output / "_build" / "html"
+    if proc.returncode != 0:
+        warnings = [ln for ln in output.splitlines() if "WARNING" in ln or "ERROR" in ln]
+        detail = "\n".join(warnings[:20]) or output[-3000:]
+        raise BookError(f"jupyter-book build failed (exit {proc.returncode}):\n{detail}")
+    return html, output
+
+
+_BAD_HTML = {
+    "an error output": re.compile(r'class="[^"]*\boutput (?:traceback|error)\b'),
+    "stderr output": re.compile(r'class="[^"]*\boutput stderr\b'),
+    "a traceback": re.compile(r"Traceback \(most recent call last\)"),
+    "a failed glue": re.compile(r"glue(?:_ref)?\]|Glue reference"),
+    "a network script or style": re.compile(
+        r'<(?:script|link)\b[^>]*(?:src|href)="(?:https?:)?//[^"]*"', re.IGNORECASE),
+}
+
+
+def check_html(html: Path) -> list[str]:
+    """Problems a reader would see in the built pages (empty if none)."""
+    problems = []
+    if not (html / "index.html").is_file():
+        return [f"{html}/index.html is missing"]
+    for page in sorted(html.rglob("*.html")):
+        if "_static" in page.parts:
+            continue
+        text = page.read_text("utf-8", errors="replace")
+        for what, pattern in _BAD_HTML.items():
+            if pattern.search(text):
+                problems.append(f"{page.relative_to(html)} shows {what}")
+    return problems
+
+
+def _lock_build(build_dir: Path):
+    """An exclusive lock on ``_build``, held while the returned file is open (use it in a
+    ``with``; the process ending also releases it): a second ``make book`` in the same tree
+    waits instead of deleting the first one's executed notebooks and results store."""
+    import fcntl
+
+    build_dir.mkdir(parents=True, exist_ok=True)
+    fh = open(build_dir / ".build.lock", "w")  # kept open: it is the lock
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        print("jawlab.book: another build is running in this tree; waiting for it to finish",
+              flush=True)
+        fcntl.flock(fh, fcntl.LOCK_EX)
+    return fh
+
+
+def build_cache(root: Path) -> Path:
+    """The results store every notebook of ``make book`` shares: ``_build/cache``."""
+    return root / "_build" / CACHE_DIR
+
+
+def build(root: Path, *, workers: int | None = None, execute: bool = True,
+          keep_cache: bool = False) -> Path:
+    """``make book``: execute every notebook at its defaults (sharing one results store,
+    emptied first unless ``keep_cache``), build strictly, check the HTML."""
+    with _lock_build(root / "_build"):
+        return _build_locked(root, workers=workers, execute=execute, keep_cache=keep_cache)
+
+
+def _build_locked(root: Path, *, workers: int | None, execute: bool, keep_cache: bool) -> Path:
+    t0 = time.perf_counter()
+    build_dir = root / "_build"
+    staging = build_dir / "executed"
+    names = notebook_names(root)
+    if execute:
+        shutil.rmtree(staging, ignore_errors=True)
+        if not keep_cache:
+            shutil.rmtree(build_cache(root), ignore_errors=True)
+    _copy_sources(root, staging)
+    if execute:
+        jobs = [(root / NOTEBOOK_DIR / f"{n}.ipynb", staging / NOTEBOOK_DIR / f"{n}.ipynb", {})
+                for n in names]
+        execute_all(jobs, workers or default_workers(len(jobs)),
+                    env={CACHE_ENV: str(build_cache(root).resolve())}, report=_print_timing)
+        print(f"jawlab.book: executed {len(jobs)} notebooks into {staging.relative_to(root)}/ "
+              f"in {time.perf_counter() - t0:.0f} s", flush=True)
+    t1 = time.perf_counter()
+    for stale in ("html", ".doctrees", "jupyter_execute"):
+        shutil.rmtree(build_dir / stale, ignore_errors=True)
+    html, _ = jupyter_book(staging, root, strict=True, log=build_dir / "jupyter-book.log")
+    problems = check_html(html)
+    if problems:
+        raise BookError("the built book " + "; ".join(problems))
+    print(f"jawlab.book: built {(html / 'index.html').relative_to(root)} in "
+          f"{time.perf_counter() - t1:.0f} s (total {time.perf_counter() - t0:.0f} s)",
+          flush=True)
+    return html
+
+
+def _rerun_config(root: Path, staging: Path, label: str, *, whole_book: bool) -> None:
+    import yaml
+
+    config = yaml.safe_load((root / "_config.yml").read_text("utf-8"))
+    config["title"] = f"{config.get('title', 'jawlab')} — rerun: {label}"
+    if not whole_book:
+        # Links to the narrative chapters, which a one-page rerun leaves out, stay plain text.
+        sphinx = config.setdefault("sphinx", {}).setdefault("config", {})
+        sphinx["suppress_warnings"] = [*sphinx.get("suppress_warnings", ["myst.domains"]),
+                                       "ref.doc"]
+    (staging / "_config.yml").write_text(yaml.safe_dump(config, sort_keys=False), "utf-8")
+
+
+def rerun(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, Any]],
+          outdir: Path, *, html: bool = True, label: str = "") -> Path | None:
+    """Execute ``names`` with per-notebook ``values`` into ``outdir`` (in dependency order,
+    sharing the results store ``outdir/cache`` or ``$JAWLAB_CACHE``); then (``html``) build
+    their pages into ``outdir/html``.  The committed notebooks and ``_build`` are untouched."""
+    outdir.mkdir(parents=True, exist_ok=True)
+    jobs = [(root / NOTEBOOK_DIR / f"{n}.ipynb", outdir / f"{n}.ipynb", values[n]) for n in names]
+    for _, dst, _ in jobs:
+        if dst.resolve().parent == (root / NOTEBOOK_DIR).resolve():
+            raise _usage_error(f"-o {outdir}: would overwrite the committed notebooks")
+    cache = os.environ.get(CACHE_ENV) or str((outdir / CACHE_DIR).resolve())
+    execute_all(jobs, default_workers(len(jobs)), env={CACHE_ENV: cache})
+    if not html:
+        return None
+    whole_book = set(names) == set(notebook_names(root))
+    with tempfile.TemporaryDirectory(prefix="jawlab-book-") as tmp:
+        staging = Path(tmp) / "src"
+        _copy_sources(root, staging)
+        _rerun_config(root, staging, label or ", ".join(names), whole_book=whole_book)
+        if not whole_book:
+            # The notebook(s), and the bibliography their citations point to.
+            chapters = [f"{NOTEBOOK_DIR}/{n}" for n in names[1:]] + [REFERENCES_PAGE]
+            (staging / "_toc.yml").write_text(
+                f"format: jb-book\nroot: {NOTEBOOK_DIR}/{names[0]}\nchapters:\n"
+                + "".join(f"  - file: {c}\n" for c in chapters), "utf-8")
+        nb_dir = staging / NOTEBOOK_DIR
+        nb_dir.mkdir(parents=True, exist_ok=True)
+        for _, dst, _ in jobs:
+            shutil.copy2(dst, nb_dir / dst.name)
+        if (outdir / TABLE_DIR).is_dir():
+            shutil.copytree(outdir / TABLE_DIR, nb_dir / TABLE_DIR, dirs_exist_ok=True)
+        built, output = jupyter_book(staging, Path(tmp), strict=False,
+                                     log=outdir / "jupyter-book.log")
+        target = outdir / "html"
+        shutil.rmtree(target, ignore_errors=True)
+        shutil.copytree(built, target)
+    warnings = sum("WARNING" in line for line in output.splitlines())
+    if warnings:
+        print(f"jawlab: {warnings} warning(s) while building the pages; see "
+              f"{outdir / 'jupyter-book.log'}", file=sys.stderr)
+    return target
+
+
+# ------------------------------------------------------------------ command line
+def add_notebook_command(sub: argparse._SubParsersAction) -> None:
+    """Register ``jawlab notebook`` (called by :func:`jawlab.cli.build_parser`)."""
+    p = sub.add_parser(
+        "notebook",
+        help="rerun one of the book's notebooks (or 'all') with other parameters",
+        description="Execute a notebook of the book with other parameters into OUTDIR "
+        "(OUTDIR/NAME.ipynb, OUTDIR/tables/*.csv, OUTDIR/html/), leaving the committed "
+        "book untouched.  Example: jawlab notebook peaks -p tooth P4 "
+        "-p overrides tmj.stiffness=5e4 -o out/peaks-P4",
+    )
+    p.add_argument("name", metavar="NAME", help="notebook name (e.g. peaks) or 'all'")
+    p.add_argument("-p", "--parameter", dest="pairs", nargs=2, action="append", default=[],
+                   metavar=("KEY", "VALUE"),
+                   help="set a notebook parameter (repeatable; list parameters such as "
+                   "overrides take one item per -p)")
+    p.add_argument("--params", metavar="FILE", help="TOML parameter file (sets params_file)")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                   help="one model parameter override, appended to overrides (repeatable)")
+    p.add_argument("-o", "--output", default="out", metavar="OUTDIR",
+                   help="output folder (default: out)")
+    p.add_argument("--no-html", action="store_true", help="only execute, skip the HTML pages")
+    p.add_argument("--list-parameters", action="store_true",
+                   help="print the notebook's parameters and defaults, then exit")
+    p.set_defaults(func=cmd_notebook)
+
+
+def cmd_notebook(args: argparse.Namespace) -> None:
+    root = project_root()
+    available = notebook_names(root)
+    if args.name == "all":
+        names = available
+    elif args.name in available:
+        names = [args.name]
+    else:
+        raise _usage_error(
+            f"unknown notebook {args.name!r} (choose from {', '.join(available)}, or all)")
+    declared = {n: notebook_parameters(root / NOTEBOOK_DIR / f"{n}.ipynb") for n in names}
+    if args.list_parameters:
+        for n in names:
+            print(f"{n}:")
+            for prm in declared[n].values():
+                print(f"  {prm.name} = {prm.default!r}" + (f"  # {prm.help}" if prm.help else ""))
+        return
+    known = {k: v for d in declared.values() for k, v in d.items()}
+    values = collect_parameters(known, args.pairs, params_file=args.params, sets=args.sets)
+    check_values(values, known)
+    per_notebook = {n: {k: v for k, v in values.items() if k in declared[n]} for n in names}
+    outdir = Path(args.output)
+    label = "; ".join(
+        ", ".join(map(str, v)) if isinstance(v, list) else f"{k}={v}" for k, v in values.items()
+    ) or "defaults"
+    try:
+        html = rerun(root, names, per_notebook, outdir, html=not args.no_html, label=label)
+    except BookError as exc:
+        print(f"jawlab: error: {exc}", file=sys.stderr)
+        raise SystemExit(1) from None
+    for n in names:
+        print(outdir / f"{n}.ipynb")
+    if html is not None:
+        for n in names:
+            print(html / NOTEBOOK_DIR / f"{n}.html")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m jawlab.book",
+                                     description="Build the jawlab book.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    p = sub.add_parser("build", help="execute the notebooks and build _build/html strictly")
+    p.add_argument("--workers", type=int, default=None,
+                   help="notebooks executed at once (default: one per core)")
+    p.add_argument("--no-execute", action="store_true",
+                   help="reuse _build/executed (only rebuild the pages)")
+    p.add_argument("--keep-cache", action="store_true",
+                   help="reuse the results in _build/cache instead of emptying it first "
+                   "(faster; only safe if no jawlab code changed since they were computed)")
+    p = sub.add_parser("check", help="check an existing _build/html for errors")
+    args = parser.parse_args(argv)
+    try:
+        root = project_root()
+        if args.command == "build":
+            build(root, workers=args.workers, execute=not args.no_execute,
+                  keep_cache=args.keep_cache)
+        else:
+            problems = check_html(root / "_build" / "html")
+            if problems:
+                raise BookError("; ".join(problems))
+    except BookError as exc:
+        print(f"jawlab.book: error: {exc}", file=sys.stderr)
+        return 1
+    except UsageError as exc:
+        print(f"jawlab.book: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

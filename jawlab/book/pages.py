@@ -1,0 +1,110 @@
+"""What a book notebook uses to hand its results to the page's prose.
+
+Numbers go through myst-nb's ``glue`` as plain Python values (myst-nb formats
+them with ``{glue:text}`name:.1f```; it cannot format numpy scalars), figures and
+tables are glued for ``{glue:figure}``, and every table is also written as CSV
+to ``tables/`` next to the executed notebook, for a ``{download}`` link.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+TABLE_DIR = "tables"
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def sci_text(value: float, digits: int = 2) -> str:
+    """``3.7e5`` -> ``3.7 × 10⁵`` (``digits`` significant figures)."""
+    mantissa, exponent = f"{float(value):.{digits - 1}e}".split("e")
+    exponent = str(int(exponent))
+    if exponent == "0":
+        return mantissa
+    return f"{mantissa} × 10{exponent.translate(_SUPERSCRIPT)}"
+
+
+def plain_number(value: float) -> str:
+    """A table cell: ``100,000``, ``9.81``, ``1079.9``; below 10⁻³ in scientific notation."""
+    value = float(value)
+    if abs(value) >= 1e4:
+        return f"{value:,.0f}"
+    if 0 < abs(value) < 1e-3:
+        return sci_text(value, 2)
+    return f"{value:.6g}"
+
+
+def glue_number(name: str, value: Any) -> None:
+    """Glue a number for ``{glue:text}`name:.1f``` in the prose."""
+    from myst_nb import glue
+
+    if hasattr(value, "item"):
+        value = value.item()
+    glue(name, value, display=False)
+
+
+def glue_sci(name: str, value: float, digits: int = 2) -> None:
+    """Glue a number as text in scientific notation (``1.3 × 10⁻⁴``), for
+    ``{glue:text}`name```."""
+    from myst_nb import glue
+
+    glue(name, sci_text(value, digits), display=False)
+
+
+def glue_figure(name: str, fig) -> None:
+    """Glue a matplotlib figure for ``{glue:figure}`` and close it (no second copy)."""
+    import matplotlib.pyplot as plt
+    from myst_nb import glue
+
+    glue(name, fig, display=False)
+    plt.close(fig)
+
+
+def table_path(csv: str) -> Path:
+    """Where a notebook writes the CSV ``csv``: ``tables/`` next to it."""
+    return Path(TABLE_DIR) / csv
+
+
+def write_table(frame, csv: str) -> None:
+    """Write ``frame`` (full precision) to ``tables/<csv>`` next to the notebook."""
+    path = table_path(csv)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    frame.to_csv(path, index=False)
+
+
+def glue_table(name: str, frame, csv: str, formats: Mapping[str, Any] | None = None,
+               labels: Mapping[str, str] | None = None) -> None:
+    """Write ``frame`` to ``tables/<csv>`` and glue it as a formatted HTML table.
+
+    ``formats``: column -> format spec (e.g. ``"{:.1f}"``) or function; ``labels``: column -> header
+    shown on the page (the CSV keeps the machine-friendly names).
+    """
+    from myst_nb import glue
+    from pandas.api.types import is_numeric_dtype
+
+    write_table(frame, csv)
+    labels = dict(labels or {})
+    shown = frame.rename(columns=labels)
+    fmt = {labels.get(k, k): v for k, v in (formats or {}).items()}
+    text = [c for c in shown.columns if not is_numeric_dtype(shown[c])]
+    numbers = [c for c in shown.columns if c not in text]
+    styler = (shown.style.format(fmt, na_rep="–").hide(axis="index")
+              .set_properties(subset=text, **{"text-align": "left"})
+              .set_properties(subset=numbers, **{"text-align": "right"})
+              .set_table_attributes('class="dataframe jawlab-table"'))
+    glue(name, styler, display=False)
+
+
+def factor_text(f: float) -> str:
+    """``0.25`` -> ``¼``, ``4.0`` -> ``4``."""
+    return {0.25: "¼", 0.5: "½"}.get(float(f), f"{float(f):g}")
+
+
+def p_text(p: float) -> str:
+    """A p-value for a table: ``3.2 × 10⁻⁹``; below double precision ``< 10⁻³⁰⁰``."""
+    if not np.isfinite(p):
+        return "–"
+    return "< 10⁻³⁰⁰" if p < 1e-300 else sci_text(p, 2)

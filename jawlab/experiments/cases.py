@@ -1,0 +1,145 @@
+"""Solving many cases: the runner every experiment is built on.
+
+Experiments solve "cases" - (parameter set, tooth) pairs, each over the 256
+activation patterns - in chunks through an executor (:mod:`jawlab.experiments.execute`),
+storing each chunk as it arrives (:mod:`jawlab.experiments.store`).  Rerunning finds the
+finished chunks and computes only the missing ones.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from jawlab.experiments.execute import LocalExecutor
+from jawlab.experiments.store import RunStore, default_root
+from jawlab.model.directions import DIRECTIONS, directional
+from jawlab.model.params import JawParams, validate
+from jawlab.model.patterns import activations
+from jawlab.solvers.registry import get_solver
+from jawlab.solvers.result import Equilibria
+
+FORCE_FIELDS = ("food", "tmj_left", "tmj_right")
+
+
+# ---------------------------------------------------------------- worker side
+@dataclass(frozen=True)
+class SolveChunk:
+    """A task: solve every (parameters, tooth) case over all 256 patterns."""
+
+    cases: tuple[tuple[str, str], ...]  # (canonical parameter JSON, tooth)
+    solver: str
+    #: Threads inside the worker: 1 when there is a process per core, None (all cores)
+    #: when the work runs in the calling process.
+    threads: int | None = 1
+
+
+@lru_cache(maxsize=32)
+def _prepared(solver: str, params_json: str, tooth: str):
+    """What ``solver`` needs of one case (a compiled MuJoCo jaw, a packed vector), built
+    once per worker process and reused by later tasks (never pickled)."""
+    return get_solver(solver).prepare(validate(json.loads(params_json)), tooth)
+
+
+def solve_chunk(task: SolveChunk) -> dict[str, np.ndarray]:
+    """Run in a worker: forces (k, 256, 3) and poses (k, 256, 7) for the chunk's k cases."""
+    chosen = get_solver(task.solver)
+    prepared = [_prepared(task.solver, doc, tooth) for doc, tooth in task.cases]
+    eqs = chosen.solve(prepared, activations(), threads=task.threads)
+    out = {f: np.stack([getattr(e, f) for e in eqs]) for f in FORCE_FIELDS}
+    out["qpos"] = np.stack([e.qpos for e in eqs])
+    return out
+
+
+# ---------------------------------------------------------------- driver side
+@dataclass
+class RunStats:
+    """What a run did: chunks computed now and chunks found in the store."""
+
+    computed: int = 0
+    reused: int = 0
+    path: Path | None = None
+
+
+@dataclass
+class CaseResults:
+    """Forces for many cases: arrays (ncase, 256, 3), N; poses (ncase, 256, 7)."""
+
+    cases: list[tuple[JawParams, str]]
+    food: np.ndarray
+    tmj_left: np.ndarray
+    tmj_right: np.ndarray
+    qpos: np.ndarray
+    stats: RunStats = field(default_factory=RunStats)
+
+    def equilibria(self, i: int, solver: str = "stored") -> Equilibria:
+        from jawlab.model.compiled import quat_to_rotvec
+
+        params, tooth = self.cases[i]
+        qpos = self.qpos[i]
+        return Equilibria(
+            tooth=tooth, solver=solver, activation=activations(), food=self.food[i],
+            tmj_left=self.tmj_left[i], tmj_right=self.tmj_right[i], qpos=qpos,
+            translation=qpos[:, :3] - params.centre_of_mass, rotation=quat_to_rotvec(qpos[:, 3:7]),
+        )
+
+    def peaks(self) -> np.ndarray:
+        """(ncase, 3 locations, 5 directions) peak forces over the 256 patterns."""
+        forces = np.stack([self.food, self.tmj_left, self.tmj_right], axis=1)  # (c, 3, 256, 3)
+        return np.stack([directional(forces, d).max(axis=-1) for d in DIRECTIONS], axis=-1)
+
+
+def solve_cases(
+    cases: Sequence[tuple[JawParams, str]],
+    *,
+    solver: str = "static",
+    executor=None,
+    store_root: Path | str | None = None,
+    kind: str = "cases",
+    chunk_cases: int | None = None,
+    desc: str = "solving",
+) -> CaseResults:
+    """Solve every (parameters, tooth) case over all 256 patterns, through the store."""
+    chosen = get_solver(solver)
+    # The kernel is parallel over every core already: in this process by default.
+    executor = executor or LocalExecutor(1 if solver == "kernel" else None)
+    docs = [(p.canonical_json(), tooth) for p, tooth in cases]
+    for p, tooth in cases:
+        p.tooth(tooth)
+    size = chunk_cases or chosen.chunk_cases
+    chunks = [tuple(docs[i : i + size]) for i in range(0, len(docs), size)]
+    identity = {
+        "solver": solver,
+        "chunk_cases": size,
+        "cases_sha256": _sha(json.dumps(docs)),
+        "ncases": len(docs),
+        "teeth": sorted({t for _, t in docs}),
+    }
+    store = RunStore(store_root or default_root(), kind, identity)
+    stats = RunStats(path=store.path)
+    done = store.completed()
+    todo = [i for i in range(len(chunks)) if i not in done]
+    stats.reused = len(chunks) - len(todo)
+
+    def on_result(k: int, result: dict[str, np.ndarray]) -> None:
+        store.save(todo[k], result)
+        stats.computed += 1
+
+    if todo:
+        threads = None if getattr(executor, "workers", 0) == 1 else 1
+        executor.run(solve_chunk, [SolveChunk(chunks[i], solver, threads) for i in todo],
+                     on_result, desc)
+    parts = [store.load(i) for i in range(len(chunks))]
+    arrays = {k: np.concatenate([p[k] for p in parts]) for k in (*FORCE_FIELDS, "qpos")}
+    return CaseResults(cases=list(cases), stats=stats, **arrays)
+
+
+def _sha(text: str) -> str:
+    import hashlib
+
+    return hashlib.sha256(text.encode()).hexdigest()

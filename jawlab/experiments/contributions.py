@@ -1,0 +1,54 @@
+"""Muscle contributions by stepwise regression (the paper's Figs 5-6)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+
+from jawlab.experiments.cases import solve_cases
+from jawlab.experiments.regression import contribution_table, stepwise
+from jawlab.model.directions import DIRECTIONS, directional
+from jawlab.model.params import JawParams
+from jawlab.model.patterns import ACTUATORS, activations
+from jawlab.solvers.registry import DEFAULT_SOLVER
+
+#: The stepwise rule's p-values: enter below P_ENTER, leave above P_REMOVE.
+P_ENTER = 0.05
+P_REMOVE = 0.10
+
+
+def contributions(params: JawParams, *, tooth: str = "M1", solver: str = DEFAULT_SOLVER,
+                  executor=None, store_root=None,
+                  locations: Sequence[str] = ("tooth", "tmj_left"),
+                  p_enter: float = P_ENTER, p_remove: float = P_REMOVE
+                  ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Stepwise-regression muscle contributions (Figs 5-6) in all five directions.
+
+    Returns (per-muscle table, per-model table); see :mod:`jawlab.experiments.regression` for the rule.
+    """
+    params.tooth(tooth)
+    res = solve_cases([(params, tooth)], solver=solver, executor=executor,
+                      store_root=store_root, kind="contributions", chunk_cases=1,
+                      desc="muscle contributions")
+    eq = res.equilibria(0, solver)
+    forces = [params.max_force(a.rsplit("_", 1)[0]) for a in ACTUATORS]
+    X = activations() * np.asarray(forces)
+    tables, models = [], []
+    for location in locations:
+        for direction in DIRECTIONS:
+            y = directional(eq.force(location), direction)
+            fit = stepwise(y, X, ACTUATORS, p_enter=p_enter, p_remove=p_remove)
+            tables.append(contribution_table(fit, forces).assign(location=location,
+                                                                 direction=direction))
+            models.append((location, direction, float(fit.fit.rsquared),
+                           float(fit.fit.rsquared_adj), float(np.sqrt(fit.fit.scale)),
+                           len(fit.retained), float(fit.fit.params[0]), " ".join(fit.steps)))
+    table = pd.concat(tables, ignore_index=True)
+    table = table[["location", "direction", *[c for c in table.columns
+                                              if c not in ("location", "direction")]]]
+    model_table = pd.DataFrame(models, columns=["location", "direction", "r_squared",
+                                                "r_squared_adj", "residual_se_N", "n_retained",
+                                                "intercept_N", "steps"])
+    return table, model_table

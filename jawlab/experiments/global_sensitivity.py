@@ -1,0 +1,418 @@
+"""Global sensitivity analysis (Morris screening, Sobol indices) with SALib.
+
+The multifactorial design the paper called for: all 29 inputs vary at once.
+
+Pipeline, as SALib lays it out, in separate steps:
+
+1. **problem** - :func:`problem`: 27 landmark offsets ``<landmark>_x|_y|_z`` (cm,
+   uniform over +/- the Table 3 half-range, both sides moved as mirror images)
+   and ``tmj_stiffness``/``food_stiffness`` as log10(N/m), uniform in the log, i.e.
+   log-uniform over the paper's ranges;
+2. **sample** - :func:`sample` (Morris trajectories or Saltelli/Sobol' points,
+   seeded);
+3. **evaluate** - :func:`evaluate`: each row becomes a parameter set whose 15
+   peak forces (tooth, left and right TMJ x 5 directions) are the maximum over all
+   256 patterns, computed by the compiled kernel (:mod:`jawlab.solvers.kernel`) in chunks
+   through the executor and results store of the experiments;
+4. **analyze** - :func:`analyze`: SALib per output, results as tidy DataFrames.
+
+SALib's traps are guarded: a non-finite output is refused (SALib would quietly
+return zero indices), rows keep their order, and Sobol' N must be a power of two.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from jawlab.experiments.store import RunStore, _atomic_write, default_root
+from jawlab.model.directions import DIRECTIONS, LOCATIONS
+from jawlab.model.inputs import Factor, select_factors
+from jawlab.model.params import CM, JawParams, validate
+
+METHODS = ("morris", "sobol")
+#: Confidence level of every interval SALib reports here (bootstrap) ...
+CONF_LEVEL = 0.95
+#: ... and the bootstrap resamples behind it, per method (see :func:`analyze`).
+RESAMPLES = {"morris": 1000, "sobol": 100}
+OUTPUTS = tuple((loc, d) for loc in LOCATIONS for d in DIRECTIONS)
+#: Rows per evaluation chunk: 512 x 256 = 131,072 equilibria, ~0.1-0.3 s of kernel time.
+CHUNK_ROWS = 512
+
+
+# ------------------------------------------------------------------ 1. problem
+def factors_for(inputs: str | Sequence[Factor] = "paper",
+                ranges: Mapping[str, Any] | None = None) -> list[Factor]:
+    """The inputs varied: ``paper`` (the paper's 29), ``all`` (with muscle strength, 33),
+    a comma-separated list of names, or factors already chosen."""
+    if isinstance(inputs, str):
+        return select_factors(inputs, ranges)
+    return list(inputs)
+
+
+def input_names(factors: Sequence[Factor] | None = None) -> list[str]:
+    return [f.name for f in (factors_for() if factors is None else factors)]
+
+
+def problem(factors: Sequence[Factor] | None = None) -> dict:
+    """The SALib problem spec (bounds in sampled units: log10 N/m for a stiffness)."""
+    factors = factors_for() if factors is None else list(factors)
+    return {"num_vars": len(factors), "names": [f.name for f in factors],
+            "bounds": [list(f.bounds) for f in factors]}
+
+
+# ------------------------------------------------------------------ 2. sample
+def sample(method: str, spec: dict, *, n: int, seed: int, second_order: bool = False,
+           num_levels: int = 4) -> np.ndarray:
+    """Morris: ``n`` trajectories; Sobol: ``n`` base points (a power of two)."""
+    if method == "morris":
+        from SALib.sample import morris
+
+        if n < 2:
+            raise ValueError("Morris needs at least 2 trajectories (--r)")
+        return morris.sample(spec, n, num_levels=num_levels, seed=seed)
+    if method == "sobol":
+        from SALib.sample import sobol
+
+        if n < 2 or n & (n - 1):
+            raise ValueError(f"Sobol' N must be a power of two, got {n}")
+        return sobol.sample(spec, n, calc_second_order=second_order, scramble=True, seed=seed)
+    raise ValueError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
+
+
+# ------------------------------------------------------------------ 3. evaluate
+def _check_rows(X: np.ndarray, factors: Sequence[Factor]) -> np.ndarray:
+    X = np.asarray(X, dtype=float)
+    if X.ndim != 2 or X.shape[1] != len(factors):
+        raise ValueError(f"samples must have shape (n, {len(factors)}), got {X.shape}")
+    return X
+
+
+def apply_row(base: JawParams, row: np.ndarray, factors: Sequence[Factor] | None = None
+              ) -> JawParams:
+    """The parameter set of one sample row, as :class:`JawParams` (the slow, checked path;
+    :func:`pack_samples` is the fast one and is tested against this)."""
+    factors = factors_for() if factors is None else list(factors)
+    row = _check_rows(np.atleast_2d(row), factors)[0]
+    doc = copy.deepcopy(base.doc)
+    for f, x in zip(factors, row, strict=True):
+        f.apply_doc(doc, float(x))
+    return validate(doc)
+
+
+def pack_samples(base: JawParams, tooth: str, X: np.ndarray,
+                 factors: Sequence[Factor] | None = None) -> np.ndarray:
+    """Kernel parameter vectors (rows, N_PACKED) for sample rows ``X`` (rows, inputs)."""
+    from jawlab.solvers.kernel import LAYOUT, pack_params
+
+    factors = factors_for() if factors is None else list(factors)
+    X = _check_rows(X, factors)
+    packed = np.tile(pack_params(base, tooth), (X.shape[0], 1))
+    for j, f in enumerate(factors):
+        f.apply_packed(packed, LAYOUT[f.key], X[:, j], CM if f.how == "offset" else 1.0)
+    return packed
+
+
+@dataclass(frozen=True)
+class PeakChunk:
+    """A task: peak forces for a block of packed parameter sets."""
+
+    packed: np.ndarray
+    threads: int | None  # numba threads in the worker (None: all it has)
+
+
+def peak_chunk(task: PeakChunk) -> np.ndarray:
+    """Run in a worker: (rows, 3, 5) peak forces over the 256 patterns."""
+    import numba
+
+    from jawlab.model.patterns import activations
+    from jawlab.solvers.kernel import peak_forces
+
+    if task.threads:
+        numba.set_num_threads(min(task.threads, numba.config.NUMBA_NUM_THREADS))
+    return peak_forces(task.packed, activations())
+
+
+def evaluate(base: JawParams, tooth: str, X: np.ndarray, *, factors: Sequence[Factor] | None = None,
+             solver: str = "kernel", executor=None, store_root=None,
+             identity: dict | None = None, chunk_rows: int = CHUNK_ROWS) -> np.ndarray:
+    """Outputs Y (rows, 15) for samples X: peaks in :data:`OUTPUTS` order, N.
+
+    Work is chunked through ``executor`` and every chunk is kept in the results store,
+    so an interrupted analysis resumes.  Rows keep their order.  ``solver``: the compiled
+    kernel (default; peaks fused with the solve) or any other registered solver, which
+    solves each row's parameter set over the 256 patterns through the experiments'
+    case runner (cross-checks; far slower).
+    """
+    from jawlab.experiments.execute import LocalExecutor
+    from jawlab.solvers.registry import get_solver
+
+    base.tooth(tooth)
+    factors = factors_for() if factors is None else list(factors)
+    get_solver(solver)
+    if solver != "kernel":
+        from jawlab.experiments.cases import solve_cases
+
+        cases = [(apply_row(base, row, factors), tooth) for row in _check_rows(X, factors)]
+        res = solve_cases(cases, solver=solver, executor=executor, store_root=store_root,
+                          kind="global-cases", desc="global sensitivity")
+        return res.peaks().reshape(len(cases), len(OUTPUTS))
+    packed = pack_samples(base, tooth, X, factors)
+    # In-process by default: the kernel is already parallel over all cores.
+    executor = executor or LocalExecutor(1)
+    threads = 1 if getattr(executor, "workers", 1) > 1 else None
+    chunks = [packed[i : i + chunk_rows] for i in range(0, len(packed), chunk_rows)]
+    store = _run_store(base, tooth, X, identity, store_root, chunk_rows)
+    done = store.completed()
+    todo = [i for i in range(len(chunks)) if i not in done]
+
+    def on_result(k: int, peaks: np.ndarray) -> None:
+        store.save(todo[k], {"peaks": peaks})
+
+    if todo:
+        executor.run(peak_chunk, [PeakChunk(chunks[i], threads) for i in todo], on_result,
+                     desc="global sensitivity")
+    peaks = np.concatenate([store.load(i)["peaks"] for i in range(len(chunks))])
+    return peaks.reshape(len(packed), len(OUTPUTS))
+
+
+def _run_store(base: JawParams, tooth: str, X: np.ndarray, identity: dict | None,
+               store_root, chunk_rows: int = CHUNK_ROWS) -> RunStore:
+    ident = {"tooth": tooth, "params": base.canonical_json(), "chunk_rows": chunk_rows,
+             "samples_sha256": _sha(X), **(identity or {})}
+    return RunStore(store_root or default_root(), "global", ident)
+
+
+def _sha(X: np.ndarray) -> str:
+    import hashlib
+
+    return hashlib.sha256(np.ascontiguousarray(X, dtype=np.float64).tobytes()).hexdigest()
+
+
+# ------------------------------------------------------------------ 4. analyze
+def check_outputs(Y: np.ndarray, n_rows: int) -> np.ndarray:
+    """Refuse outputs SALib would silently mis-analyse (non-finite, wrong length)."""
+    Y = np.asarray(Y, dtype=float)
+    if Y.ndim == 1:
+        Y = Y[:, None]
+    if Y.shape[0] != n_rows:
+        raise ValueError(f"outputs have {Y.shape[0]} rows for {n_rows} samples")
+    bad = ~np.isfinite(Y)
+    if bad.any():
+        rows = np.flatnonzero(bad.any(axis=1))
+        raise ValueError(
+            f"{bad.sum()} non-finite output value(s) in {rows.size} sample row(s), first row "
+            f"{rows[0]}; SALib would return meaningless (all-zero) indices, so nothing was analysed"
+        )
+    return Y
+
+
+def analyze(method: str, spec: dict, X: np.ndarray, Y: np.ndarray, *, seed: int,
+            second_order: bool = False, num_levels: int = 4,
+            outputs: tuple = OUTPUTS, num_resamples: int | None = None
+            ) -> tuple[pd.DataFrame, pd.DataFrame | None]:
+    """Indices per input and output as tidy tables (second-order table or None).
+
+    Confidence intervals (95 %) by bootstrap: ``num_resamples`` defaults to 1000 for
+    Morris (cheap) and SALib's 100 for Sobol' (each resample costs a pass over all
+    rows: 1000 would take ~30 s at N = 1024 for the 15 outputs).
+    """
+    if num_resamples is None:
+        num_resamples = RESAMPLES[method]
+    Y = check_outputs(Y, X.shape[0])
+    if Y.shape[1] != len(outputs):
+        raise ValueError(f"{Y.shape[1]} output columns for {len(outputs)} output names")
+    first, second = [], []
+    for j, out in enumerate(outputs):
+        labels = dict(zip(("location", "direction"), out if isinstance(out, tuple) else (out, ""),
+                          strict=True))
+        y = Y[:, j]
+        if method == "morris":
+            from SALib.analyze import morris
+
+            res = morris.analyze(spec, X, y, num_resamples=num_resamples, num_levels=num_levels,
+                                 conf_level=CONF_LEVEL,
+                                 seed=seed)
+            first.append(pd.DataFrame({
+                "parameter": spec["names"], **labels, "mu": res["mu"],
+                "mu_star": res["mu_star"], "sigma": res["sigma"],
+                "mu_star_conf": res["mu_star_conf"]}))
+        elif method == "sobol":
+            from SALib.analyze import sobol
+
+            if np.ptp(y) == 0:
+                raise ValueError(f"output {out} is constant; its Sobol' indices are undefined")
+            res = sobol.analyze(spec, y, calc_second_order=second_order,
+                                num_resamples=num_resamples, conf_level=CONF_LEVEL,
+                                seed=seed)
+            first.append(pd.DataFrame({
+                "parameter": spec["names"], **labels, "S1": res["S1"],
+                "S1_conf": res["S1_conf"], "ST": res["ST"], "ST_conf": res["ST_conf"]}))
+            if second_order:
+                names = spec["names"]
+                for a in range(len(names)):
+                    for b in range(a + 1, len(names)):
+                        second.append((names[a], names[b], *labels.values(),
+                                       res["S2"][a, b], res["S2_conf"][a, b]))
+        else:
+            raise ValueError(f"unknown method {method!r}")
+    table = pd.concat(first, ignore_index=True)
+    s2 = (pd.DataFrame(second, columns=["parameter_1", "parameter_2", "location", "direction",
+                                        "S2", "S2_conf"]) if second_order else None)
+    return table, s2
+
+
+# ------------------------------------------------------------------ all four
+@dataclass
+class GlobalResult:
+    method: str
+    spec: dict
+    X: np.ndarray
+    Y: np.ndarray
+    indices: pd.DataFrame
+    second_order: pd.DataFrame | None
+
+    def outputs_frame(self) -> pd.DataFrame:
+        cols = [f"{loc}_{d}_N" for loc, d in OUTPUTS]
+        return pd.concat([pd.DataFrame(self.X, columns=self.spec["names"]),
+                          pd.DataFrame(self.Y, columns=cols)], axis=1)
+
+
+def _identity(method: str, spec: dict, factors: Sequence[Factor], n: int, seed: int,
+              second_order: bool, solver: str) -> dict:
+    """What determines a global run's outputs besides the parameters and samples: the
+    inputs' full declaration (how each applies), so that editing a range file or adding an
+    input kind can never reuse stale results."""
+    from dataclasses import asdict
+
+    ident = {"method": method, "n": n, "seed": seed, "second_order": second_order,
+             "problem": json.dumps(spec, sort_keys=True),
+             "factors": json.dumps([asdict(f) for f in factors], sort_keys=True)}
+    if solver != "kernel":
+        ident["solver"] = solver
+    return ident
+
+
+def run(method: str, base: JawParams, *, tooth: str = "M1", n: int, seed: int,
+        second_order: bool = False, inputs: str | Sequence[Factor] = "paper",
+        ranges: Mapping[str, Any] | None = None, solver: str = "kernel", executor=None,
+        store_root=None, evaluate_fn: Callable | None = None, X: np.ndarray | None = None,
+        Y: np.ndarray | None = None) -> GlobalResult:
+    """problem -> sample -> evaluate -> analyze, for the jaw at ``tooth``.
+
+    ``inputs``: ``paper``, ``all`` or names (see :func:`factors_for`); ``ranges``: a
+    ranges document (:func:`jawlab.model.inputs.read_ranges`).  ``X``/``Y``: samples and
+    their outputs already computed (e.g. the first half of a larger Sobol' sequence),
+    checked against the sample this run would draw."""
+    factors = factors_for(inputs, ranges)
+    spec = problem(factors)
+    X_run = sample(method, spec, n=n, seed=seed, second_order=second_order)
+    if X is not None:
+        if not np.array_equal(X, X_run):
+            raise ValueError("the samples given are not the ones this run draws")
+        X_run = X
+    X = X_run
+    identity = _identity(method, spec, factors, n, seed, second_order, solver)
+    if evaluate_fn is not None:
+        Y = evaluate_fn(X)
+        table, s2 = analyze(method, spec, X, Y, seed=seed, second_order=second_order)
+        return GlobalResult(method, spec, X, Y, table, s2)
+    if Y is None:
+        Y = evaluate(base, tooth, X, factors=factors, solver=solver, executor=executor,
+                     store_root=store_root, identity=identity)
+    # The indices are kept beside the outputs they came from: the bootstrap is seeded, so
+    # a rerun would recompute the same numbers (seconds at N = 2048).
+    store = _run_store(base, tooth, X, identity, store_root)
+    analysis = f"conf{CONF_LEVEL}-resamples{RESAMPLES[method]}"
+    cached = {"indices": store.path / f"indices-{analysis}.csv",
+              "s2": store.path / f"indices_s2-{analysis}.csv"}
+    if cached["indices"].exists() and (not second_order or cached["s2"].exists()):
+        table = pd.read_csv(cached["indices"])
+        s2 = pd.read_csv(cached["s2"]) if second_order else None
+    else:
+        table, s2 = analyze(method, spec, X, Y, seed=seed, second_order=second_order)
+        for key, frame in (("s2", s2), ("indices", table)):  # indices last: it marks done
+            if frame is not None:
+                text = frame.to_csv(index=False, float_format="%.17g")
+                _atomic_write(cached[key], lambda fh, text=text: fh.write(text.encode()))
+    return GlobalResult(method, spec, X, Y, table, s2)
+
+
+def convergence(base: JawParams, *, tooth: str = "M1", n: int, seed: int,
+                inputs: str | Sequence[Factor] = "paper", ranges: Mapping[str, Any] | None = None,
+                solver: str = "kernel", executor=None, store_root=None,
+                headline=(("tooth", "retraction"), ("tooth", "protrusion"),
+                          ("tooth", "occlusion")),
+                large: GlobalResult | None = None) -> pd.DataFrame:
+    """Sobol' at N and 2N: the largest confidence half-width of S1 and ST per output, and
+    the largest change of ST between the two; ``headline`` marks the outputs the book's
+    N must resolve (ST_conf <= 0.05).
+
+    The N-point sample is solved only if it is not the first part of the 2N one: with a
+    scrambled Sobol' sequence and the same seed, SALib's rows for N are the first rows
+    for 2N (checked here, row for row), so their outputs are reused.  ``large``: the 2N
+    run, if the caller has it already."""
+    factors = factors_for(inputs, ranges)
+    if large is None:
+        large = run("sobol", base, tooth=tooth, n=2 * n, seed=seed, inputs=factors,
+                    solver=solver, executor=executor, store_root=store_root)
+    X_small = sample("sobol", problem(factors), n=n, seed=seed)
+    prefix = len(X_small) <= len(large.X) and np.array_equal(X_small, large.X[:len(X_small)])
+    small = run("sobol", base, tooth=tooth, n=n, seed=seed, inputs=factors, solver=solver,
+                executor=executor, store_root=store_root, X=X_small,
+                Y=large.Y[:len(X_small)] if prefix else None)
+    rows = []
+    for m, res in ((n, small.indices), (2 * n, large.indices)):
+        for (loc, d), grp in res.groupby(["location", "direction"], sort=False):
+            rows.append((m, loc, d, float(grp.S1_conf.max()), float(grp.ST_conf.max()),
+                         (loc, d) in headline))
+    table = pd.DataFrame(rows, columns=["n", "location", "direction", "max_S1_conf",
+                                        "max_ST_conf", "headline"])
+    a = small.indices.set_index(["location", "direction", "parameter"]).ST
+    b = large.indices.set_index(["location", "direction", "parameter"]).ST
+    change = (b - a).abs().groupby(level=[0, 1]).max().rename("max_ST_change_to_2N")
+    out = table.merge(change.reset_index(), on=["location", "direction"])
+    out.attrs["reused_half"] = bool(prefix)
+    return out
+
+
+#: The outputs whose second-order indices the book shows (SALib's S2 bootstrap is slow).
+HEADLINE = (("tooth", "retraction"), ("tooth", "protrusion"), ("tooth", "occlusion"))
+
+
+def sobol_second_order(params: JawParams, *, tooth: str, n: int, seed: int,
+                       outputs: Sequence[tuple[str, str]] = HEADLINE,
+                       inputs: str | Sequence[Factor] = "paper", solver: str = "kernel",
+                       executor=None, store_root=None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Second-order Sobol' indices for a few ``outputs`` only: the full second-order
+    sample is evaluated (all 15 peaks, kept in the results store under the identity
+    ``jawlab sensitivity sobol --second-order`` uses) but SALib's slow S2 bootstrap runs
+    on the chosen columns.  Returns (S1/ST table, S2 table) of those outputs."""
+    factors = factors_for(inputs)
+    spec = problem(factors)
+    X = sample("sobol", spec, n=n, seed=seed, second_order=True)
+    identity = _identity("sobol", spec, factors, n, seed, True, solver)
+    Y = evaluate(params, tooth, X, factors=factors, solver=solver, executor=executor,
+                 store_root=store_root, identity=identity)
+    cols = [OUTPUTS.index(tuple(o)) for o in outputs]
+    return analyze("sobol", spec, X, Y[:, cols], seed=seed, second_order=True,
+                   outputs=tuple(tuple(o) for o in outputs))
+
+
+def global_executor(workers: int | None = None, scheduler: str | None = None):
+    """The executor for the compiled kernel, as ``jawlab sensitivity sobol`` picks it:
+    in this process (the kernel is parallel over all cores) unless ``workers`` or a
+    scheduler (argument or ``$JAWLAB_SCHEDULER``) asks otherwise.  Always quiet."""
+    import os
+
+    from jawlab.experiments.execute import SCHEDULER_ENV, LocalExecutor, make_executor
+
+    if workers is None and not (scheduler or os.environ.get(SCHEDULER_ENV)):
+        return LocalExecutor(1, quiet=True)
+    return make_executor(workers, scheduler, quiet=True)

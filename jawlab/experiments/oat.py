@@ -1,0 +1,128 @@
+"""The one-at-a-time sensitivity analysis (the paper's Table 4, and rows beyond it)."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from jawlab.experiments.cases import CaseResults, solve_cases
+from jawlab.experiments.designs import ParameterSet, oat_design
+from jawlab.model.directions import DIRECTIONS, LOCATIONS, directional
+from jawlab.model.inputs import Group, select_groups
+from jawlab.model.params import JawParams
+from jawlab.model.patterns import pattern_name
+from jawlab.solvers.registry import DEFAULT_SOLVER
+
+
+@dataclass
+class OATResult:
+    """The raw results of a one-at-a-time design at one tooth."""
+
+    design: list[ParameterSet]
+    tooth: str
+    solver: str
+    results: CaseResults
+
+    def design_table(self) -> pd.DataFrame:
+        return pd.DataFrame(
+            [(i, s.parameter, s.label, json.dumps(s.overrides, sort_keys=True))
+             for i, s in enumerate(self.design)],
+            columns=["set", "parameter", "label", "overrides"],
+        )
+
+    def peak_rows(self) -> pd.DataFrame:
+        """Every parameter set's peaks: set, parameter, label, location, direction, force_N, pattern."""
+        return peaks_long(self.design, self.results)
+
+    def table4(self) -> pd.DataFrame:
+        return table4_from_peaks(self.peak_rows())
+
+    def write(self, out: Path | str, table4: pd.DataFrame | None = None) -> Path:
+        """``table4.csv`` (``table4``, default :meth:`table4`), ``peaks.csv``, ``design.csv``
+        and every raw result in ``raw.npz``."""
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        self.design_table().to_csv(out / "design.csv", index=False)
+        peaks = self.peak_rows()
+        peaks.to_csv(out / "peaks.csv", index=False, float_format="%.6f")
+        table4 = table4_from_peaks(peaks) if table4 is None else table4
+        table4.to_csv(out / "table4.csv", index=False, float_format="%.6f")
+        r = self.results
+        np.savez_compressed(
+            out / "raw.npz", food=r.food, tmj_left=r.tmj_left, tmj_right=r.tmj_right, qpos=r.qpos,
+            patterns=np.arange(r.food.shape[1]), tooth=np.array(self.tooth),
+            solver=np.array(self.solver),
+        )
+        return out / "table4.csv"
+
+
+def peaks_long(design: Sequence[ParameterSet], results: CaseResults) -> pd.DataFrame:
+    forces = np.stack([results.food, results.tmj_left, results.tmj_right], axis=1)
+    rows = []
+    for i, s in enumerate(design):
+        for li, location in enumerate(LOCATIONS):
+            for direction in DIRECTIONS:
+                comp = directional(forces[i, li], direction)
+                k = int(np.argmax(comp))
+                rows.append((i, s.parameter, s.label, location, direction, float(comp[k]),
+                             pattern_name(k)))
+    return pd.DataFrame(rows, columns=["set", "parameter", "label", "location", "direction",
+                                       "force_N", "pattern"])
+
+
+def table4_from_peaks(peaks: pd.DataFrame) -> pd.DataFrame:
+    """Table 4 from per-set peaks: the range of each peak over each parameter's levels.
+
+    ``percent`` = (max - min) / best estimate x 100 (the paper's *** mark is a rule of
+    the comparison: :func:`jawlab.paper.compare.with_flags`).  Rows in design order.
+    """
+    best = (peaks[peaks.parameter == "best_estimate"]
+            .set_index(["location", "direction"]).force_N)
+    rows = []
+    for parameter in [p for p in dict.fromkeys(peaks.parameter) if p != "best_estimate"]:
+        sub = peaks[peaks.parameter == parameter]
+        for location in LOCATIONS:
+            for direction in DIRECTIONS:
+                f = sub[(sub.location == location) & (sub.direction == direction)].force_N
+                b = float(best[(location, direction)])
+                lo, hi = float(f.min()), float(f.max())
+                pct = (hi - lo) / b * 100.0
+                rows.append((parameter, location, direction, lo, hi, b, pct))
+    return pd.DataFrame(rows, columns=["parameter", "location", "direction", "min_N", "max_N",
+                                       "best_N", "percent"])
+
+
+def table4_from_raw(out: Path | str) -> pd.DataFrame:
+    """Re-derive Table 4 from a written run (``design.csv`` + ``raw.npz``), no physics."""
+    out = Path(out)
+    design_df = pd.read_csv(out / "design.csv")
+    design = [ParameterSet(r.parameter, r.label, json.loads(r.overrides))
+              for r in design_df.itertuples()]
+    with np.load(out / "raw.npz") as raw:
+        res = CaseResults(cases=[], food=raw["food"], tmj_left=raw["tmj_left"],
+                          tmj_right=raw["tmj_right"], qpos=raw["qpos"])
+    return table4_from_peaks(peaks_long(design, res))
+
+
+def oat(params: JawParams, *, tooth: str = "M1", solver: str = DEFAULT_SOLVER, executor=None,
+        store_root=None, parameters: str | Sequence[str] | Sequence[Group] | None = None,
+        ranges=None, chunk_cases: int | None = None) -> OATResult:
+    """The one-at-a-time sensitivity analysis at ``tooth``: the paper's Table 4 rows by
+    default; ``parameters``: ``all`` (with the rows beyond the paper's table), group names
+    or groups (:mod:`jawlab.model.inputs`); ``ranges``: a ranges document."""
+    params.tooth(tooth)
+    if parameters is not None and not isinstance(parameters, str) and all(
+            isinstance(g, Group) for g in parameters):
+        groups = list(parameters)
+    else:
+        groups = select_groups(parameters, ranges)
+    design = oat_design(params, groups)
+    cases = [(s.apply(params), tooth) for s in design]
+    results = solve_cases(cases, solver=solver, executor=executor, store_root=store_root,
+                          kind="oat", chunk_cases=chunk_cases, desc="one-at-a-time")
+    return OATResult(design=design, tooth=tooth, solver=solver, results=results)

@@ -1,0 +1,27 @@
+"""The paper's force locations and directions, in its axes (x left, y up, z anterior).
+
+A "peak" in a direction is the largest component of a force in that direction over a
+set of activation patterns; these names and their axes are shared by every solver,
+experiment and page.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: direction -> (axis, sign): the paper's five directions.
+DIRECTIONS: dict[str, tuple[int, float]] = {
+    "left": (0, 1.0),
+    "occlusion": (1, 1.0),
+    "protrusion": (2, 1.0),
+    "right": (0, -1.0),
+    "retraction": (2, -1.0),
+}
+#: Where forces are read: the tooth on the food, each condyle on the skull.
+LOCATIONS = ("tooth", "tmj_left", "tmj_right")
+
+
+def directional(force: np.ndarray, direction: str) -> np.ndarray:
+    """The component of ``force`` (..., 3) in one of the five directions."""
+    axis, sign = DIRECTIONS[direction]
+    return sign * force[..., axis]

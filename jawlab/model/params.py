@@ -1,0 +1,352 @@
+"""The model's parameters: the paper's Tables 1-2 as validated data.
+
+The TOML schema (``jawlab/data/sellers2004.toml``) is the public contract and is
+in the paper's units (centimetres for landmarks).  :class:`JawParams` exposes the
+same values in SI units; nothing downstream of this module sees centimetres.
+
+Loading is ``defaults <- --params FILE <- --set key=value ...``: a parameter file
+is merged onto the defaults table by table, so a file may hold only what it
+changes, and a ``[teeth]`` table adds bite points to the paper's eight (or
+replaces one of the same name).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import tomllib
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+CM = 0.01  # metres per centimetre
+MUSCLE_NAMES = ("temporalis", "masseter", "medial_pterygoid", "lateral_pterygoid")
+SIDES = ("left", "right")
+DEFAULT_TEETH = ("I1", "I2", "C1", "P3", "P4", "M1", "M2", "M3")
+
+#: Every key of the schema, the kind of value it holds, and whether it must be > 0.
+#: Kinds: "number", "vector" (three numbers).  Muscles and teeth are checked separately.
+_SCALARS = {
+    "gravity": (True,),
+    "mandible.mass": (True,),
+    "tmj.stiffness": (True,),
+    "tmj.damping": (False,),
+    "food.stiffness": (True,),
+    "food.damping": (False,),
+}
+_VECTORS = {
+    "mandible.inertia": True,  # every component > 0
+    "mandible.centre_of_mass": False,
+    "tmj.position": False,
+}
+_MUSCLE_KEYS = {"max_force", "origin", "insertion"}
+
+
+from jawlab.errors import ParameterError  # noqa: E402  (re-exported: part of this module's API)
+
+
+def default_params_text() -> str:
+    """The paper's parameters as TOML text (what ``jawlab params`` prints)."""
+    return resources.files("jawlab.data").joinpath("sellers2004.toml").read_text("utf-8")
+
+
+def _default_doc() -> dict[str, Any]:
+    return tomllib.loads(default_params_text())
+
+
+def _merge(base: dict[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
+    """Merge ``update`` into a copy of ``base``, table by table."""
+    out = copy.deepcopy(base)
+    for key, value in update.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """Parse ``dotted.key=VALUE`` where VALUE is in TOML syntax (``1e5``, ``[6, 0.3, 4.4]``)."""
+    key, sep, value = text.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ParameterError(f"--set {text!r}: expected dotted.key=VALUE")
+    parts = key.split(".")
+    if any(not p for p in parts):
+        raise ParameterError(f"{key}: empty part in dotted key")
+    try:
+        parsed = tomllib.loads(f"v = {value.strip()}")["v"]
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{key}: value {value.strip()!r} is not TOML ({exc})") from None
+    return parts, parsed
+
+
+def _apply_override(doc: dict[str, Any], parts: list[str], value: Any) -> None:
+    node = doc
+    for depth, part in enumerate(parts[:-1]):
+        child = node.get(part)
+        if child is None:
+            # New teeth are allowed (a user's own bite point); other new tables are typos.
+            if depth == 0 and part == "teeth":
+                child = node[part] = {}
+            else:
+                raise ParameterError(f"{'.'.join(parts[: depth + 1])}: unknown key")
+        if not isinstance(child, dict):
+            raise ParameterError(f"{'.'.join(parts[: depth + 1])}: is a value, not a table")
+        node = child
+    leaf = parts[-1]
+    if leaf not in node and parts[0] != "teeth":
+        raise ParameterError(f"{'.'.join(parts)}: unknown key")
+    node[leaf] = value
+
+
+def _number(value: Any, key: str, positive: bool) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{key}: expected a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParameterError(f"{key}: must be finite, got {value!r}")
+    if positive and value <= 0:
+        raise ParameterError(f"{key}: must be positive, got {value!r}")
+    if not positive and value < 0 and key.endswith("damping"):
+        raise ParameterError(f"{key}: must not be negative, got {value!r}")
+    return value
+
+
+def _vector(value: Any, key: str, positive: bool = False) -> list[float]:
+    if not isinstance(value, list) or len(value) != 3:
+        raise ParameterError(f"{key}: expected a list of three numbers, got {value!r}")
+    return [_number(v, f"{key}[{i}]", positive) for i, v in enumerate(value)]
+
+
+def get_dotted(doc: Mapping[str, Any], dotted: str) -> Any:
+    """The value at ``dotted`` (``"muscles.masseter.origin"``) in a parameter document;
+    :class:`ParameterError` naming the first missing part otherwise."""
+    node: Any = doc
+    for i, part in enumerate(dotted.split(".")):
+        if not isinstance(node, Mapping) or part not in node:
+            raise ParameterError(f"{'.'.join(dotted.split('.')[: i + 1])}: missing")
+        node = node[part]
+    return node
+
+
+def _check_keys(table: Any, allowed: Iterable[str], where: str) -> None:
+    if not isinstance(table, Mapping):
+        raise ParameterError(f"{where}: expected a table")
+    for key in table:
+        if key not in allowed:
+            raise ParameterError(f"{where + '.' if where else ''}{key}: unknown key")
+
+
+def validate(doc: Mapping[str, Any]) -> JawParams:
+    """Check a parameter document (paper units) and return :class:`JawParams`.
+
+    Raises :class:`ParameterError` naming the first offending dotted key.
+    """
+    _check_keys(doc, {"gravity", "mandible", "tmj", "food", "muscles", "teeth"}, "")
+    _check_keys(doc.get("mandible", {}), {"mass", "inertia", "centre_of_mass"}, "mandible")
+    _check_keys(doc.get("tmj", {}), {"position", "stiffness", "damping"}, "tmj")
+    _check_keys(doc.get("food", {}), {"stiffness", "damping"}, "food")
+    clean: dict[str, Any] = {}
+    for key, (positive,) in _SCALARS.items():
+        set_dotted(clean, key, _number(get_dotted(doc, key), key, positive))
+    for key, positive in _VECTORS.items():
+        set_dotted(clean, key, _vector(get_dotted(doc, key), key, positive))
+
+    muscles = get_dotted(doc, "muscles")
+    _check_keys(muscles, MUSCLE_NAMES, "muscles")
+    for name in MUSCLE_NAMES:
+        where = f"muscles.{name}"
+        table = get_dotted(doc, where)
+        _check_keys(table, _MUSCLE_KEYS, where)
+        force = _number(get_dotted(doc, f"{where}.max_force"), f"{where}.max_force", True)
+        origin = _vector(get_dotted(doc, f"{where}.origin"), f"{where}.origin")
+        insertion = _vector(get_dotted(doc, f"{where}.insertion"), f"{where}.insertion")
+        if np.allclose(origin, insertion, rtol=0, atol=1e-9):
+            raise ParameterError(f"{where}.insertion: coincides with the origin")
+        set_dotted(clean, f"{where}.max_force", force)
+        set_dotted(clean, f"{where}.origin", origin)
+        set_dotted(clean, f"{where}.insertion", insertion)
+
+    teeth = get_dotted(doc, "teeth")
+    if not isinstance(teeth, Mapping) or not teeth:
+        raise ParameterError("teeth: expected a table with at least one bite point")
+    for name, pos in teeth.items():
+        if not name.isidentifier():
+            raise ParameterError(f"teeth.{name}: tooth names must be identifiers")
+        set_dotted(clean, f"teeth.{name}", _vector(pos, f"teeth.{name}"))
+    return JawParams(clean)
+
+
+def set_dotted(doc: dict[str, Any], dotted: str, value: Any) -> None:
+    """Set ``dotted`` in a parameter document, creating the tables on the way."""
+    *parents, leaf = dotted.split(".")
+    for part in parents:
+        doc = doc.setdefault(part, {})
+    doc[leaf] = value
+
+
+def read_params_file(path: str | Path) -> dict[str, Any]:
+    path = Path(path)
+    try:
+        text = path.read_text("utf-8")
+    except OSError as exc:
+        raise ParameterError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{path}: not valid TOML ({exc})") from None
+
+
+def load_params(
+    path: str | Path | None = None, overrides: Iterable[str] = (), *, replace: bool = False
+) -> JawParams:
+    """Defaults, merged with the file at ``path`` (if any), then ``--set`` overrides.
+
+    With ``replace=True`` the file is the whole parameter set, not merged on the defaults.
+    """
+    doc = _default_doc()
+    if path is not None:
+        user = read_params_file(path)
+        doc = user if replace else _merge(doc, user)
+    for text in overrides:
+        parts, value = parse_override(text)
+        _apply_override(doc, parts, value)
+    return validate(doc)
+
+
+def default_params() -> JawParams:
+    return validate(_default_doc())
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return repr(float(value))
+
+
+def to_toml(doc: Mapping[str, Any], _prefix: str = "") -> str:
+    """Serialise a parameter document (plain values and tables) as TOML."""
+    lines = [f"{k} = {_toml_value(v)}" for k, v in doc.items() if not isinstance(v, Mapping)]
+    for key, value in doc.items():
+        if isinstance(value, Mapping):
+            name = f"{_prefix}{key}"
+            plain = {k: v for k, v in value.items() if not isinstance(v, Mapping)}
+            if plain or not value:
+                lines += ["", f"[{name}]"]
+                lines += [f"{k} = {_toml_value(v)}" for k, v in plain.items()]
+            nested = {k: v for k, v in value.items() if isinstance(v, Mapping)}
+            if nested:
+                lines.append(to_toml(nested, f"{name}.").rstrip("\n"))
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+@dataclass(frozen=True, eq=False)
+class JawParams:
+    """Validated parameters.  ``doc`` is in paper units; the properties are SI."""
+
+    doc: dict[str, Any]
+
+    # --- identity -------------------------------------------------------------
+    def canonical_json(self) -> str:
+        """A byte-stable text of the parameters, used to key cached results."""
+        return json.dumps(self.doc, sort_keys=True, separators=(",", ":"))
+
+    def to_toml(self) -> str:
+        return to_toml(self.doc)
+
+    def replace(self, **dotted: Any) -> JawParams:
+        """A copy with values replaced by dotted key, paper units: ``replace(**{"tmj.stiffness": 5e4})``."""
+        doc = copy.deepcopy(self.doc)
+        for key, value in dotted.items():
+            _apply_override(doc, key.split("."), value)
+        return validate(doc)
+
+    def get(self, dotted: str) -> Any:
+        """The value at a dotted key, in paper units (cm for landmarks)."""
+        return copy.deepcopy(get_dotted(self.doc, dotted))
+
+    def vector_cm(self, dotted: str) -> np.ndarray:
+        """A landmark (three numbers at a dotted key) in centimetres, the paper's units."""
+        return np.asarray(get_dotted(self.doc, dotted), dtype=float)
+
+    # --- SI accessors ---------------------------------------------------------
+    @property
+    def gravity(self) -> float:
+        """m/s^2, acting along -y."""
+        return self.doc["gravity"]
+
+    @property
+    def mass(self) -> float:
+        """kg."""
+        return self.doc["mandible"]["mass"]
+
+    @property
+    def inertia(self) -> np.ndarray:
+        """kg m^2, principal moments about x, y, z at the centre of mass."""
+        return np.array(self.doc["mandible"]["inertia"])
+
+    @property
+    def centre_of_mass(self) -> np.ndarray:
+        """m."""
+        return np.array(self.doc["mandible"]["centre_of_mass"]) * CM
+
+    @property
+    def tmj_left(self) -> np.ndarray:
+        """m, left condyle (the right one is its mirror image)."""
+        return np.array(self.doc["tmj"]["position"]) * CM
+
+    @property
+    def tmj_stiffness(self) -> float:
+        """N/m."""
+        return self.doc["tmj"]["stiffness"]
+
+    @property
+    def tmj_damping(self) -> float:
+        """N s/m."""
+        return self.doc["tmj"]["damping"]
+
+    @property
+    def food_stiffness(self) -> float:
+        """N/m."""
+        return self.doc["food"]["stiffness"]
+
+    @property
+    def food_damping(self) -> float:
+        """N s/m."""
+        return self.doc["food"]["damping"]
+
+    def max_force(self, muscle: str) -> float:
+        """N."""
+        return self.doc["muscles"][muscle]["max_force"]
+
+    def origin(self, muscle: str) -> np.ndarray:
+        """m, left side."""
+        return np.array(self.doc["muscles"][muscle]["origin"]) * CM
+
+    def insertion(self, muscle: str) -> np.ndarray:
+        """m, left side."""
+        return np.array(self.doc["muscles"][muscle]["insertion"]) * CM
+
+    @property
+    def teeth(self) -> tuple[str, ...]:
+        return tuple(self.doc["teeth"])
+
+    def tooth(self, name: str) -> np.ndarray:
+        """m, the bite point of a left lower tooth."""
+        try:
+            return np.array(self.doc["teeth"][name]) * CM
+        except KeyError:
+            raise ParameterError(
+                f"teeth.{name}: unknown tooth (known: {', '.join(self.teeth)})"
+            ) from None
+
+
+def mirror(point: np.ndarray) -> np.ndarray:
+    """The right-side counterpart of a left-side landmark (x -> -x)."""
+    return np.asarray(point) * np.array([-1.0, 1.0, 1.0])

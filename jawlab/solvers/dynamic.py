@@ -1,0 +1,267 @@
+"""Dynamic solver: ramp the muscles up and let the mandible settle, as the paper did in ADAMS.
+
+The activations rise linearly from zero over ``ramp_time`` and are then held;
+MuJoCo integrates the motion until every case has settled: speed below
+``speed_tol`` and the residual generalised force below ``force_tol``/``moment_tol``.
+The residual is read off the motion (one step with implicit damping obeys
+``(M + h D)(v+ - v)/h = f(q) - D v``), so checking costs no extra evaluation.  A
+case that has not settled by ``max_time`` is an error, never a number.
+
+Why the damping and step are the solver's own: MuJoCo's tendon damping acts only
+along each tendon, so the sideways modes of the zero-rest-length springs would
+ring for seconds.  The solver's copy of the model moves all damping onto the free
+joint's six degrees of freedom.  Damping vanishes at rest and the time step is a
+numerical choice, so neither moves the equilibrium; they are chosen together
+(:func:`settling_schedule`) so that the linearised jaw, under loads from idle to
+all muscles, shrinks its slowest mode the most per step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import mujoco.rollout
+import numpy as np
+from scipy.optimize import minimize
+
+from jawlab.model.compiled import CompiledJaw, default_threads, per_case
+from jawlab.model.patterns import activations
+from jawlab.solvers.checks import check_activation
+from jawlab.solvers.result import Equilibria, NotSettledError
+from jawlab.solvers.static import ResidualEvaluator, _setting, equilibria_from, rest_stiffness
+
+#: m; turns rotation speeds and moments into the scale of the jaw (its lever arms).
+_LEVER_ARM = 0.05
+
+
+@dataclass(frozen=True)
+class DynamicOptions:
+    ramp_time: float = _setting(0.01, "time over which the activations rise (s)")
+    first_check: float = _setting(0.02, "time simulated before the first settling check (s)")
+    chunk_time: float = _setting(0.002, "time simulated between later checks (s)")
+    max_time: float = _setting(2.0, "unsettled after this simulated time is an error (s)")
+    force_tol: float = _setting(1e-3, "settled: residual net force below this (N)")
+    # force_tol x 5 cm, the jaw's lever arm
+    moment_tol: float = _setting(5e-5, "settled: residual moment below this (N m)")
+    # at the centre of mass, and rad/s x 5 cm for rotation
+    speed_tol: float = _setting(1e-5, "settled: speed below this (m/s)")
+    # bounds memory: batch x steps x state
+    batch: int = _setting(4096, "cases per MuJoCo rollout call")
+
+
+#: Patterns whose stiffness the settling schedule is designed on: every 64th of the
+#: 256 (idle first) and all muscles at once, spanning light to full load.
+SCHEDULE_PATTERNS = tuple(range(0, 256, 64)) + (255,)
+
+
+def dynamic_model(jaw: CompiledJaw) -> mujoco.MjModel:
+    """The jaw's model with its settling damping and time step (cached on the jaw)."""
+    if "dynamic_model" in jaw.cache:
+        return jaw.cache["dynamic_model"]
+    m = jaw.solver_copy()
+    stiffness = rest_stiffness([jaw], activations()[list(SCHEDULE_PATTERNS)])[0]
+    damping, timestep = settling_schedule(stiffness, jaw.mass_diag)
+    m.dof_damping[:] = damping
+    m.opt.timestep = timestep
+    # The free-joint damping settles every direction; the springs' own damping (along
+    # each tendon only) would only make the force read off the motion inexact.
+    m.tendon_damping[:] = 0.0
+    # With no tendon damping and constant-force actuators, Euler's implicit joint
+    # damping is the whole of implicitfast's velocity derivative, at less cost.
+    m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    # Spring-end sensors are read once, at the settled pose (see solve_dynamic_many).
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
+    jaw.cache["dynamic_model"] = m
+    return m
+
+
+def step_map(stiffness: np.ndarray, mass: np.ndarray, damping: np.ndarray,
+             timestep: float) -> np.ndarray:
+    """Matrices (..., 12, 12) that advance ``(x, v)`` by one MuJoCo step of the
+    linearised jaw ``M x'' + D x' + K x = 0``, for a stack of stiffnesses (..., 6, 6).
+
+    The step (Euler with implicit joint damping) is ``v+ = v + h (M + h D)^-1 (-K x - D v)``,
+    ``x+ = x + h v+``: damping implicit, springs explicit; M and D are diagonal.
+    """
+    n = mass.size
+    gain = 1.0 / (mass + timestep * damping)
+    dv_dx = -timestep * gain[:, None] * stiffness
+    dv_dv = np.broadcast_to(np.diag(1.0 - timestep * gain * damping), dv_dx.shape)
+    eye = np.broadcast_to(np.eye(n), dv_dx.shape)
+    top = np.concatenate([eye + timestep * dv_dx, timestep * dv_dv], axis=-1)
+    return np.concatenate([top, np.concatenate([dv_dx, dv_dv], axis=-1)], axis=-2)
+
+
+def steps_per_decade(stiffness, mass, damping, timestep) -> np.ndarray:
+    """Steps for the slowest mode of :func:`step_map` to shrink tenfold, per stiffness
+    (inf where the step is unstable)."""
+    radius = np.abs(np.linalg.eigvals(step_map(stiffness, mass, damping, timestep))).max(axis=-1)
+    with np.errstate(divide="ignore"):
+        return np.where(radius < 1.0, np.log(10.0) / -np.log(np.minimum(radius, 1.0)), np.inf)
+
+
+def settling_schedule(stiffness: np.ndarray, mass: np.ndarray) -> tuple[np.ndarray, float]:
+    """Free-joint damping (N s/m, N m s/rad) and time step (s) that settle the jaw in
+    few steps under every load in ``stiffness`` (k, 6, 6); the first is the lightest.
+
+    Three numbers are chosen: the damping of the translations and of the rotations
+    as fractions of each degree of freedom's critical damping ``2 sqrt(K_ii m_i)``
+    (from the first stiffness), and the step as radians of its fastest natural
+    frequency.  They minimise the worst :func:`steps_per_decade` over the loads, by
+    Nelder-Mead from half-critical damping and two radians per step (deterministic).
+    Designing on one load alone finds a sharp optimum whose neighbours, i.e. the
+    other patterns and parameter sets, settle slowly or not at all; three numbers
+    and a worst case over light-to-full loads keep it broad.
+    """
+    stiffness = np.asarray(stiffness, dtype=np.float64)
+    mass = np.asarray(mass, dtype=np.float64)
+    light = 0.5 * (stiffness[0] + stiffness[0].T)  # the springs alone: symmetric
+    critical = 2.0 * np.sqrt(np.clip(np.diag(light), 0.0, None) * mass)
+    omega_max = float(np.sqrt(np.linalg.eigvalsh(light / np.sqrt(np.outer(mass, mass))).max()))
+
+    def schedule(x: np.ndarray) -> tuple[np.ndarray, float]:
+        ratio = np.repeat(np.exp(x[:2]), 3)
+        return critical * ratio, float(np.exp(x[2]) / omega_max)
+
+    def cost(x: np.ndarray) -> float:
+        return float(min(steps_per_decade(stiffness, mass, *schedule(x)).max(), 1e3))
+
+    best = minimize(cost, np.log([0.5, 0.5, 2.0]), method="Nelder-Mead",
+                    options={"maxiter": 600, "xatol": 1e-2, "fatol": 1e-2})
+    if not best.fun < 1e3:
+        raise NotSettledError("dynamic solver: no stable settling schedule for this jaw")
+    return schedule(best.x)
+
+
+def _ramp(activation: np.ndarray, t0: np.ndarray, nstep: int, dt, ramp: float) -> np.ndarray:
+    """Controls (n, nstep, nu) for steps starting at times t0 + k dt (dt scalar or per case)."""
+    t = t0[:, None] + np.reshape(dt, (-1, 1)) * np.arange(nstep)[None, :]
+    return activation[:, None, :] * np.clip(t / ramp, 0.0, 1.0)[..., None]
+
+
+def solve_dynamic_many(
+    jaws: Sequence[CompiledJaw],
+    activation: np.ndarray,
+    *,
+    options: DynamicOptions = DynamicOptions(),
+    threads: int | None = None,
+) -> list[Equilibria]:
+    """Ramp-and-settle equilibria of every jaw for every row of ``activation`` (n, 8)."""
+    if not jaws:
+        return []
+    activation = check_activation(activation, jaws[0].model.nu)
+    threads = default_threads() if threads is None else threads
+    models = [dynamic_model(j) for j in jaws]
+    n = activation.shape[0]
+    acts = np.tile(activation, (len(jaws), 1))
+    which = np.repeat(np.arange(len(jaws)), n)
+    qpos = np.empty((acts.shape[0], jaws[0].model.nq))
+    pool = mujoco.rollout.Rollout(nthread=threads if threads > 1 else 0)
+    data = [mujoco.MjData(models[0]) for _ in range(max(1, threads))]
+    try:
+        with ResidualEvaluator(jaws, threads) as residual:
+            for start in range(0, acts.shape[0], options.batch):
+                sl = slice(start, min(start + options.batch, acts.shape[0]))
+                qpos[sl] = _settle(jaws, models, pool, data, acts[sl], which[sl], options)
+            g, sensors = residual(qpos, acts, which)
+    finally:
+        pool.close()
+    # The settling check read the force off the motion; MuJoCo's own residual at the
+    # returned poses must agree (it is exact up to a Coriolis term ~1e-11 N m here).
+    bad = ~_balanced(g * np.stack([j.mass_diag for j in jaws])[which], options, slack=1.01)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise NotSettledError(
+            f"dynamic solver: {int(bad.sum())} of {len(bad)} cases settled by their motion "
+            f"but not by MuJoCo's residual (e.g. tooth {jaws[which[k]].tooth}, "
+            f"activation {acts[k].tolist()})")
+    return [
+        equilibria_from(jaw, "dynamic", activation, qpos[i * n : (i + 1) * n],
+                        sensors[i * n : (i + 1) * n])
+        for i, jaw in enumerate(jaws)
+    ]
+
+
+def _residual_from_step(before, after, dt, mass, damping, qvel_slice):
+    """Net force and moment (N, N m) at the pose of ``before``, read off one step's change
+    of velocity: MuJoCo's step with implicit damping is ``(M + h D)(v+ - v) / h = f(q) - D v``
+    with ``f`` the spring, muscle and gravity forces, so ``f(q) = (M + h D) a + D v``.
+
+    Exact for this model (M is constant in the centre-of-mass frame, the solver's copy
+    has no tendon damping, the actuators no velocity terms) up to the Coriolis term,
+    which is quadratic in the tiny settling speeds.  ``before``/``after``: (n, nstate).
+    """
+    v, v_next = before[:, qvel_slice], after[:, qvel_slice]
+    h = dt[:, None]
+    return (mass + h * damping) * (v_next - v) / h + damping * v
+
+
+def _below(vectors: np.ndarray, tol: float) -> np.ndarray:
+    return np.einsum("ni,ni->n", vectors, vectors) < tol * tol
+
+
+def _balanced(wrench: np.ndarray, options: DynamicOptions, slack: float = 1.0) -> np.ndarray:
+    """Net force and moment (n, 6) within the settling tolerances (times ``slack``)."""
+    return (_below(wrench[:, :3], slack * options.force_tol)
+            & _below(wrench[:, 3:], slack * options.moment_tol))
+
+
+def _settle(jaws, models, pool, data, activation, which, options) -> np.ndarray:
+    jaw0 = jaws[0]
+    n = activation.shape[0]
+    state = jaw0.initial_states(np.stack([j.qpos0 for j in jaws])[which])
+    dt = np.array([m.opt.timestep for m in models])[which]
+    # Per case: jaws in one batch may differ in mass, inertia and damping.
+    mass = np.stack([j.mass_diag for j in jaws])[which]
+    damping = np.stack([m.dof_damping for m in models])[which]
+    final = np.empty((n, jaw0.model.nq))
+    active = np.arange(n)
+    first = True
+    while active.size:
+        # All cases advance by the same number of steps; time is tracked per case.
+        span = options.first_check if first else options.chunk_time
+        nstep, first = max(2, int(np.ceil(span / dt.min()))), False
+        t0 = state[active, 0]
+        if t0.max() > options.max_time:
+            worst = active[0]
+            raise NotSettledError(
+                f"dynamic solver: {active.size} of {n} cases had not settled after "
+                f"{options.max_time} s simulated (e.g. tooth {jaws[which[worst]].tooth}, "
+                f"activation {activation[worst].tolist()})"
+            )
+        ctrl = np.ascontiguousarray(
+            _ramp(activation[active], t0, nstep, dt[active], options.ramp_time))
+        out = np.empty((active.size, nstep, jaw0.nstate))
+        pool.rollout(
+            per_case(models, which[active]), data, np.ascontiguousarray(state[active]), ctrl,
+            nstep=nstep, skip_checks=True, state=out,
+        )
+        # Settled at the chunk's last-but-one pose: ramp over, slow, net force and moment
+        # small (the last step tells the force there).
+        pose, last = out[:, -2], out[:, -1]
+        f = _residual_from_step(pose, last, dt[active], mass[active], damping[active],
+                                jaw0.qvel_slice)
+        qvel = pose[:, jaw0.qvel_slice]
+        settled = (
+            (pose[:, 0] >= options.ramp_time)
+            & _below(qvel[:, :3], options.speed_tol)
+            & _below(qvel[:, 3:] * _LEVER_ARM, options.speed_tol)
+            & _balanced(f, options)
+        )
+        final[active[settled]] = pose[settled][:, jaw0.qpos_slice]
+        state[active] = last
+        active = active[~settled]
+    return final
+
+
+def solve_dynamic(
+    jaw: CompiledJaw,
+    activation: np.ndarray,
+    *,
+    options: DynamicOptions = DynamicOptions(),
+    threads: int | None = None,
+) -> Equilibria:
+    """Ramp-and-settle equilibrium for each row of ``activation`` (n, 8)."""
+    return solve_dynamic_many([jaw], activation, options=options, threads=threads)[0]

@@ -1,0 +1,702 @@
+"""Compiled static equilibrium of the jaw: Newton's method in numba, batched and parallel.
+
+The global sensitivity analysis needs millions of equilibria; the MuJoCo static
+solver (:mod:`jawlab.solvers.static`) is the reference physics and this kernel is the
+same physics written out by hand so that one equilibrium costs microseconds.
+
+Physics (identical to :mod:`jawlab.model.mjcf` and :mod:`jawlab.solvers.balance`)
+--------------------------------------------------------------------
+The mandible is one rigid body with pose ``(t, R)``: translation of the centre of
+mass from its unloaded position ``c0`` and rotation ``R`` from the unloaded
+orientation.  A mandible point with unloaded position ``p0`` has lever arm
+``r = R (p0 - c0)`` and world position ``p = c0 + t + r``.  Forces on the mandible:
+
+* muscle k: ``a_k F_k u`` with ``u`` the unit vector from the (moving) insertion
+  to the (fixed) origin;
+* the two TMJs and the food: zero-rest-length isotropic springs ``-K (p - p0)``;
+* the weight ``m g`` along -y at the centre of mass.
+
+Equilibrium is zero net force and zero net moment about the centre of mass, six
+equations in six unknowns.  Newton's method works in ``(t, dtheta)`` with the
+rotation updated multiplicatively, ``R <- expm(skew(dtheta)) R`` (kept as a unit
+quaternion), so the kinematics are exact at any rotation; the Jacobian is
+analytic.  Writing ``dF = -A dp`` for one point force (``A = K I`` for a spring,
+``A = (a F / L)(I - u u^T)`` for a muscle of length ``L``) and ``dp = dt - S_r dtheta``
+with ``S_r = skew(r)``, its contribution to the Jacobian of (force, moment) is::
+
+    dF/dt = -A        dF/dtheta = A S_r
+    dM/dt = -S_r A    dM/dtheta = S_F S_r + S_r A S_r
+
+and ``dM/dt = (dF/dtheta)^T`` because ``A`` is symmetric and ``S_r`` skew.  The
+term ``S_F S_r`` (the force turning with the body) makes the Jacobian
+non-symmetric, as the muscles are follower forces.
+
+Every case starts from the unloaded pose, so its first Newton step is the linear
+solution and each result depends only on its own parameters and activation:
+never on the batch it is in, nor on thread scheduling (bit-identical reruns).
+
+Packed parameter layout (SI units, left-side landmarks, world frame, unloaded pose)
+-----------------------------------------------------------------------------------
+``pack_params`` returns a float64 vector of length :data:`N_PACKED`; :data:`LAYOUT`
+maps each field to its slice, named after the parameter file's dotted keys (but
+in metres, not centimetres):
+
+=================================  ==================  =====
+field                              index               unit
+=================================  ==================  =====
+``mandible.centre_of_mass``        0:3                 m
+``mandible.mass``                  3                   kg
+``gravity``                        4                   m/s^2
+``tmj.stiffness``                  5                   N/m
+``food.stiffness``                 6                   N/m
+``tmj.position`` (left condyle)    7:10                m
+``tooth`` (left bite point)        10:13               m
+``muscles.<name>.max_force``       13 + 7i             N
+``muscles.<name>.origin``          14 + 7i:17 + 7i     m
+``muscles.<name>.insertion``       17 + 7i:20 + 7i     m
+=================================  ==================  =====
+
+with ``i`` the muscle's index in :data:`jawlab.model.params.MUSCLE_NAMES`.  Right-side
+landmarks are mirror images (x -> -x) and activations are in
+:data:`jawlab.model.patterns.ACTUATORS` order.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+from jawlab.model.directions import DIRECTIONS, LOCATIONS
+from jawlab.model.params import MUSCLE_NAMES, JawParams
+from jawlab.model.patterns import ACTUATORS
+from jawlab.solvers.checks import MAX_ROTATION, check_activation
+from jawlab.solvers.result import NotSettledError
+
+# ---------------------------------------------------------------- packed layout
+_COM, _MASS, _GRAVITY, _K_TMJ, _K_FOOD, _TMJ, _BITE, _MUSCLES = 0, 3, 4, 5, 6, 7, 10, 13
+_MUSCLE_STRIDE = 7  # max_force, origin (3), insertion (3)
+N_MUSCLES = len(MUSCLE_NAMES)
+N_ACTUATORS = len(ACTUATORS)
+N_PACKED = _MUSCLES + _MUSCLE_STRIDE * N_MUSCLES
+
+
+def _layout() -> dict[str, slice]:
+    out = {
+        "mandible.centre_of_mass": slice(_COM, _COM + 3),
+        "mandible.mass": slice(_MASS, _MASS + 1),
+        "gravity": slice(_GRAVITY, _GRAVITY + 1),
+        "tmj.stiffness": slice(_K_TMJ, _K_TMJ + 1),
+        "food.stiffness": slice(_K_FOOD, _K_FOOD + 1),
+        "tmj.position": slice(_TMJ, _TMJ + 3),
+        "tooth": slice(_BITE, _BITE + 3),
+    }
+    for i, name in enumerate(MUSCLE_NAMES):
+        base = _MUSCLES + _MUSCLE_STRIDE * i
+        out[f"muscles.{name}.max_force"] = slice(base, base + 1)
+        out[f"muscles.{name}.origin"] = slice(base + 1, base + 4)
+        out[f"muscles.{name}.insertion"] = slice(base + 4, base + 7)
+    return out
+
+
+#: Field name -> slice of the packed vector (see the module docstring for units).
+LAYOUT: dict[str, slice] = _layout()
+
+# ------------------------------------------------- expanded geometry (kernel-internal)
+# Per parameter set the kernel expands the packed vector into both sides' landmarks:
+# lever arms at the unloaded pose of the 11 mandible points (8 insertions in actuator
+# order, left condyle, right condyle, bite point), the 8 muscle origins, 8 forces.
+_N_POINTS = N_ACTUATORS + 3
+_G_R0 = 0  # (11, 3) p0 - c0, m
+_G_ORIGIN = _G_R0 + 3 * _N_POINTS  # (8, 3) world origins, m
+_G_FORCE = _G_ORIGIN + 3 * N_ACTUATORS  # (8,) max force, N
+_G_COM = _G_FORCE + N_ACTUATORS  # (3,) c0, m
+_G_K = _G_COM + 3  # (3,) stiffness of left TMJ, right TMJ, food, N/m
+_G_WEIGHT = _G_K + 3  # m g, N
+_N_GEOM = _G_WEIGHT + 1
+_CONDYLE_LEFT, _CONDYLE_RIGHT, _BITE_POINT = N_ACTUATORS, N_ACTUATORS + 1, N_ACTUATORS + 2
+
+# ------------------------------------------------------------------ convergence
+FORCE_TOL = 1e-9  # N, max-norm of the net force
+MOMENT_TOL = 1e-10  # N m, max-norm of the net moment (1e-9 N at a 10 cm lever arm)
+STEP_TOL = 1e-12  # m and rad, max-norm of a Newton step
+_COS_HALF_MAX = float(np.cos(MAX_ROTATION / 2))
+MAX_ITER = 50  # Newton typically needs 3-4
+_PROBE_STEP = 1e-7  # m or rad; see _newton
+
+# Peak reduction order: location (tooth, tmj_left, tmj_right) x direction.
+_DIR_AXIS = np.array([DIRECTIONS[d][0] for d in DIRECTIONS], dtype=np.int64)
+_DIR_SIGN = np.array([DIRECTIONS[d][1] for d in DIRECTIONS], dtype=np.float64)
+assert LOCATIONS == ("tooth", "tmj_left", "tmj_right")  # the kernel's output order
+
+
+def pack_params(params: JawParams, tooth: str) -> np.ndarray:
+    """Flat float64 vector of everything the kernel needs (SI), layout in :data:`LAYOUT`.
+
+    Parameters
+    ----------
+    params : JawParams
+        Validated parameters.
+    tooth : str
+        Bite point name; raises :class:`jawlab.model.params.ParameterError` if unknown.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(N_PACKED,)``; lengths in m, forces in N, stiffness in N/m, mass in kg.
+    """
+    out = np.empty(N_PACKED)
+    out[LAYOUT["mandible.centre_of_mass"]] = params.centre_of_mass
+    out[_MASS] = params.mass
+    out[_GRAVITY] = params.gravity
+    out[_K_TMJ] = params.tmj_stiffness
+    out[_K_FOOD] = params.food_stiffness
+    out[LAYOUT["tmj.position"]] = params.tmj_left
+    out[LAYOUT["tooth"]] = params.tooth(tooth)
+    for name in MUSCLE_NAMES:
+        out[LAYOUT[f"muscles.{name}.max_force"]] = params.max_force(name)
+        out[LAYOUT[f"muscles.{name}.origin"]] = params.origin(name)
+        out[LAYOUT[f"muscles.{name}.insertion"]] = params.insertion(name)
+    return out
+
+
+# =============================================================== numba kernels
+@njit(cache=True)
+def _expand(p, geom):
+    """Fill ``geom`` (_N_GEOM,) from one packed vector ``p``: both sides' landmarks."""
+    for k in range(N_ACTUATORS):
+        base = _MUSCLES + _MUSCLE_STRIDE * (k // 2)
+        sign = 1.0 if k % 2 == 0 else -1.0  # actuators alternate left, right
+        geom[_G_FORCE + k] = p[base]
+        for j in range(3):
+            s = sign if j == 0 else 1.0
+            geom[_G_ORIGIN + 3 * k + j] = s * p[base + 1 + j]
+            geom[_G_R0 + 3 * k + j] = s * p[base + 4 + j] - p[_COM + j]
+    for j in range(3):
+        s = -1.0 if j == 0 else 1.0
+        geom[_G_R0 + 3 * _CONDYLE_LEFT + j] = p[_TMJ + j] - p[_COM + j]
+        geom[_G_R0 + 3 * _CONDYLE_RIGHT + j] = s * p[_TMJ + j] - p[_COM + j]
+        geom[_G_R0 + 3 * _BITE_POINT + j] = p[_BITE + j] - p[_COM + j]
+        geom[_G_COM + j] = p[_COM + j]
+    geom[_G_K] = p[_K_TMJ]
+    geom[_G_K + 1] = p[_K_TMJ]
+    geom[_G_K + 2] = p[_K_FOOD]
+    geom[_G_WEIGHT] = p[_MASS] * p[_GRAVITY]
+
+
+@njit(cache=True)
+def _quat_to_mat(q, rot):
+    """Rotation matrix (row-major 9) of the unit quaternion ``q`` (w, x, y, z)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    rot[0] = 1.0 - 2.0 * (y * y + z * z)
+    rot[1] = 2.0 * (x * y - w * z)
+    rot[2] = 2.0 * (x * z + w * y)
+    rot[3] = 2.0 * (x * y + w * z)
+    rot[4] = 1.0 - 2.0 * (x * x + z * z)
+    rot[5] = 2.0 * (y * z - w * x)
+    rot[6] = 2.0 * (x * z - w * y)
+    rot[7] = 2.0 * (y * z + w * x)
+    rot[8] = 1.0 - 2.0 * (x * x + y * y)
+
+
+@njit(cache=True)
+def _rotate_world(q, vx, vy, vz):
+    """``q <- quat(v) * q``: rotate by the world-frame rotation vector ``v`` (rad)."""
+    angle = np.sqrt(vx * vx + vy * vy + vz * vz)
+    # sin(angle/2)/angle, whose Taylor series is exact to rounding below 1e-4 rad.
+    sinc = 0.5 - angle * angle / 48.0 if angle < 1e-4 else np.sin(0.5 * angle) / angle
+    aw, ax, ay, az = np.cos(0.5 * angle), vx * sinc, vy * sinc, vz * sinc
+    bw, bx, by, bz = q[0], q[1], q[2], q[3]
+    w = aw * bw - ax * bx - ay * by - az * bz
+    x = aw * bx + ax * bw + ay * bz - az * by
+    y = aw * by - ax * bz + ay * bw + az * bx
+    z = aw * bz + ax * by - ay * bx + az * bw
+    # Renormalise so rounding never accumulates into a non-rotation.
+    norm = np.sqrt(w * w + x * x + y * y + z * z)
+    q[0], q[1], q[2], q[3] = w / norm, x / norm, y / norm, z / norm
+
+
+@njit(cache=True)
+def _quat_to_rotvec(q, out):
+    """Rotation vector (rad) of the unit quaternion ``q``, angle in [0, pi]."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    if w < 0.0:  # q and -q are the same rotation; take the short way round
+        w, x, y, z = -w, -x, -y, -z
+    s = np.sqrt(x * x + y * y + z * z)
+    scale = 2.0 if s < 1e-12 else 2.0 * np.arctan2(s, w) / s
+    out[0], out[1], out[2] = x * scale, y * scale, z * scale
+
+
+@njit(cache=True)
+def _add_point(g, jac, want_jac, rx, ry, rz, fx, fy, fz, alpha, ux, uy, uz):
+    """Add one point force ``F`` at lever arm ``r`` to the wrench ``g`` and, if asked,
+    its stiffness to ``jac`` (see the module docstring).
+
+    ``dF = -alpha (I - u u^T) dp``: ``u = 0`` gives an isotropic spring of stiffness
+    ``alpha``; a muscle has ``alpha = force / length`` and its unit vector ``u``.
+    Only the three blocks ``dF/dt``, ``dF/dtheta`` and ``dM/dtheta`` are written;
+    ``dM/dt`` is the transpose of ``dF/dtheta`` and filled in by :func:`_wrench`.
+    """
+    g[0] += fx
+    g[1] += fy
+    g[2] += fz
+    g[3] += ry * fz - rz * fy
+    g[4] += rz * fx - rx * fz
+    g[5] += rx * fy - ry * fx
+    if not want_jac:
+        return
+    r = (rx, ry, rz)
+    f = (fx, fy, fz)
+    u = (ux, uy, uz)
+    w = (ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux)  # r x u
+    fr = fx * rx + fy * ry + fz * rz
+    rr = rx * rx + ry * ry + rz * rz
+    # skew(r) row by row
+    s = ((0.0, -rz, ry), (rz, 0.0, -rx), (-ry, rx, 0.0))
+    for i in range(3):
+        for j in range(3):
+            d = 1.0 if i == j else 0.0
+            # dF/dt = -A with A = alpha (I - u u^T)
+            jac[i, j] -= alpha * (d - u[i] * u[j])
+            # dF/dtheta = A S_r = alpha (S_r + u w^T), since u^T S_r = -w^T
+            jac[i, 3 + j] += alpha * (s[i][j] + u[i] * w[j])
+            # dM/dtheta = S_F S_r + S_r A S_r = r F^T - (F.r) I + alpha (S_r^2 + w w^T)
+            jac[3 + i, 3 + j] += (
+                r[i] * f[j] - fr * d + alpha * (r[i] * r[j] - rr * d + w[i] * w[j])
+            )
+
+
+@njit(cache=True)
+def _wrench(geom, act, t, rot, g, jac, want_jac):
+    """Net force (N) and moment about the centre of mass (N m) on the mandible at pose
+    ``(t, rot)`` into ``g[0:6]``; with ``want_jac`` also their Jacobian (6, 6) with
+    respect to ``(t, dtheta)`` into ``jac[:, 0:6]``."""
+    for i in range(6):
+        g[i] = 0.0
+        if want_jac:
+            for j in range(6):
+                jac[i, j] = 0.0
+    g[1] = -geom[_G_WEIGHT]
+    tx, ty, tz = t[0], t[1], t[2]
+    cx, cy, cz = geom[_G_COM] + tx, geom[_G_COM + 1] + ty, geom[_G_COM + 2] + tz
+    for k in range(_N_POINTS):
+        is_muscle = k < N_ACTUATORS
+        if is_muscle and act[k] == 0.0:  # an idle muscle adds neither force nor stiffness
+            continue
+        b = _G_R0 + 3 * k
+        x0, y0, z0 = geom[b], geom[b + 1], geom[b + 2]
+        rx = rot[0] * x0 + rot[1] * y0 + rot[2] * z0
+        ry = rot[3] * x0 + rot[4] * y0 + rot[5] * z0
+        rz = rot[6] * x0 + rot[7] * y0 + rot[8] * z0
+        if is_muscle:
+            o = _G_ORIGIN + 3 * k
+            dx = geom[o] - (cx + rx)
+            dy = geom[o + 1] - (cy + ry)
+            dz = geom[o + 2] - (cz + rz)
+            inv_length = 1.0 / np.sqrt(dx * dx + dy * dy + dz * dz)
+            force = act[k] * geom[_G_FORCE + k]
+            ux, uy, uz = dx * inv_length, dy * inv_length, dz * inv_length
+            _add_point(g, jac, want_jac, rx, ry, rz, force * ux, force * uy, force * uz,
+                       force * inv_length, ux, uy, uz)
+        else:
+            stiff = geom[_G_K + k - N_ACTUATORS]
+            # the spring's stretch p - p0 = t + r - r0
+            _add_point(g, jac, want_jac, rx, ry, rz, -stiff * (tx + rx - x0),
+                       -stiff * (ty + ry - y0), -stiff * (tz + rz - z0), stiff, 0.0, 0.0, 0.0)
+    if want_jac:
+        for i in range(3):
+            for j in range(3):
+                jac[3 + i, j] = jac[j, 3 + i]
+
+
+@njit(cache=True)
+def _solve6(jac, g, dx):
+    """Solve ``jac[:, :6] dx = -g`` by Gaussian elimination with partial pivoting,
+    overwriting ``jac``.  False if the matrix is singular or not finite."""
+    for i in range(6):
+        jac[i, 6] = -g[i]
+    for c in range(6):
+        piv, best = c, abs(jac[c, c])
+        for i in range(c + 1, 6):
+            if abs(jac[i, c]) > best:
+                piv, best = i, abs(jac[i, c])
+        if not best > 0.0 or not np.isfinite(best):
+            return False
+        if piv != c:
+            for j in range(c, 7):
+                jac[c, j], jac[piv, j] = jac[piv, j], jac[c, j]
+        inv = 1.0 / jac[c, c]
+        for i in range(c + 1, 6):
+            factor = jac[i, c] * inv
+            if factor != 0.0:
+                for j in range(c + 1, 7):
+                    jac[i, j] -= factor * jac[c, j]
+    for i in range(5, -1, -1):
+        acc = jac[i, 6]
+        for j in range(i + 1, 6):
+            acc -= jac[i, j] * dx[j]
+        dx[i] = acc / jac[i, i]
+    return True
+
+
+@njit(cache=True)
+def _settled(g):
+    """Net force and moment both below tolerance (False for NaN)."""
+    for i in range(3):
+        if not abs(g[i]) < FORCE_TOL or not abs(g[3 + i]) < MOMENT_TOL:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _newton(geom, act, max_iter, t, q, rot, g, jac, dx):
+    """Equilibrium pose ``(t, q)`` from the unloaded pose; ``rot`` holds R(q) on return.
+
+    Returns the number of Newton steps taken, or -1 if not converged within
+    ``max_iter`` evaluations (or the Jacobian became singular or not finite).
+    Converged means the net wrench is below tolerance, or the last step was below
+    :data:`STEP_TOL` (the limit rounding allows).
+    """
+    for i in range(3):
+        t[i] = 0.0
+    q[0], q[1], q[2], q[3] = 1.0, 0.0, 0.0, 0.0
+    _quat_to_mat(q, rot)
+    step = np.inf
+    for it in range(max_iter):
+        # Newton converges quadratically: after a small step the wrench is probably
+        # settled, so check it before paying for the Jacobian.
+        if step < _PROBE_STEP:
+            _wrench(geom, act, t, rot, g, jac, False)
+            if _settled(g):
+                return it if abs(q[0]) >= _COS_HALF_MAX else -1
+        _wrench(geom, act, t, rot, g, jac, True)
+        if _settled(g):
+            return it if abs(q[0]) >= _COS_HALF_MAX else -1
+        if not _solve6(jac, g, dx):
+            return -1
+        t[0] += dx[0]
+        t[1] += dx[1]
+        t[2] += dx[2]
+        _rotate_world(q, dx[3], dx[4], dx[5])
+        _quat_to_mat(q, rot)
+        step = 0.0
+        for i in range(6):
+            step = max(step, abs(dx[i]))
+        if not step < np.inf:
+            return -1
+        if step < STEP_TOL:
+            return it + 1 if abs(q[0]) >= _COS_HALF_MAX else -1
+    return -1
+
+
+@njit(cache=True)
+def _spring_force(geom, t, rot, point, out):
+    """Force (N) the spring end ``point`` exerts on the skull/food: ``K (p - p0)``."""
+    b = _G_R0 + 3 * point
+    stiff = geom[_G_K + point - N_ACTUATORS]
+    for i in range(3):
+        r = rot[3 * i] * geom[b] + rot[3 * i + 1] * geom[b + 1] + rot[3 * i + 2] * geom[b + 2]
+        out[i] = stiff * (t[i] + r - geom[b + i])
+
+
+@njit(cache=True)
+def _solve_set(p, activation, max_iter, food, tmj_l, tmj_r, trans, rotv, status):
+    """All activation rows of one parameter set; outputs are this set's (n, 3) rows."""
+    geom = np.empty(_N_GEOM)
+    _expand(p, geom)
+    t, q, rot = np.empty(3), np.empty(4), np.empty(9)
+    g, jac, dx = np.empty(6), np.empty((6, 7)), np.empty(6)
+    for j in range(activation.shape[0]):
+        status[j] = _newton(geom, activation[j], max_iter, t, q, rot, g, jac, dx)
+        _spring_force(geom, t, rot, _BITE_POINT, food[j])
+        _spring_force(geom, t, rot, _CONDYLE_LEFT, tmj_l[j])
+        _spring_force(geom, t, rot, _CONDYLE_RIGHT, tmj_r[j])
+        for i in range(3):
+            trans[j, i] = t[i]
+        _quat_to_rotvec(q, rotv[j])
+
+
+@njit(parallel=True, cache=True)
+def _solve_kernel(packed, activation, max_iter, food, tmj_l, tmj_r, trans, rotv, status):
+    for s in prange(packed.shape[0]):
+        _solve_set(packed[s], activation, max_iter, food[s], tmj_l[s], tmj_r[s], trans[s],
+                   rotv[s], status[s])
+
+
+@njit(cache=True)
+def _peaks_set(p, activation, max_iter, dir_axis, dir_sign, peaks):
+    """Peaks (3, 5) of one parameter set; returns (failures, first failing row or -1)."""
+    geom = np.empty(_N_GEOM)
+    _expand(p, geom)
+    t, q, rot = np.empty(3), np.empty(4), np.empty(9)
+    g, jac, dx = np.empty(6), np.empty((6, 7)), np.empty(6)
+    force = np.empty(3)
+    points = (_BITE_POINT, _CONDYLE_LEFT, _CONDYLE_RIGHT)  # LOCATIONS order
+    for loc in range(3):
+        for d in range(dir_axis.shape[0]):
+            peaks[loc, d] = -np.inf
+    failures, first = 0, -1
+    for j in range(activation.shape[0]):
+        if _newton(geom, activation[j], max_iter, t, q, rot, g, jac, dx) < 0:
+            failures += 1
+            if first < 0:
+                first = j
+            continue
+        for loc in range(3):
+            _spring_force(geom, t, rot, points[loc], force)
+            for d in range(dir_axis.shape[0]):
+                value = dir_sign[d] * force[dir_axis[d]]
+                if value > peaks[loc, d]:
+                    peaks[loc, d] = value
+    return failures, first
+
+
+@njit(parallel=True, cache=True)
+def _peaks_kernel(packed, activation, max_iter, dir_axis, dir_sign, peaks, failures, first):
+    for s in prange(packed.shape[0]):
+        failures[s], first[s] = _peaks_set(packed[s], activation, max_iter, dir_axis, dir_sign,
+                                           peaks[s])
+
+
+@njit(cache=True)
+def _tangent_steps(packed, which, activation, qpos, wrench, out_qpos, out_step):
+    """One Newton step per case on a wrench measured elsewhere, with this kernel's
+    analytic Jacobian.
+
+    ``qpos`` (n, 7) are MuJoCo free-joint poses (centre of mass, body-to-world unit
+    quaternion; the unloaded orientation is the identity, so the quaternion is the
+    kernel's ``q``) and ``wrench`` (n, 6) MuJoCo's generalised force there: net force
+    (world frame) and moment about the centre of mass in the *body* frame, which is
+    rotated to the world frame so that the Jacobian of :func:`_wrench` applies.
+    ``out_step`` is the max-norm of the step (m, rad), ``inf`` if the Jacobian is
+    singular or not finite.
+    """
+    geom = np.empty(_N_GEOM)
+    t, q, rot = np.empty(3), np.empty(4), np.empty(9)
+    g, gw, jac, dx = np.empty(6), np.empty(6), np.empty((6, 7)), np.empty(6)
+    for i in range(qpos.shape[0]):
+        _expand(packed[which[i]], geom)
+        for j in range(3):
+            t[j] = qpos[i, j] - geom[_G_COM + j]
+        for j in range(4):
+            q[j] = qpos[i, 3 + j]
+        _quat_to_mat(q, rot)
+        _wrench(geom, activation[i], t, rot, g, jac, True)
+        for j in range(3):
+            gw[j] = wrench[i, j]
+            gw[3 + j] = (rot[3 * j] * wrench[i, 3] + rot[3 * j + 1] * wrench[i, 4]
+                         + rot[3 * j + 2] * wrench[i, 5])
+        step = np.inf
+        if _solve6(jac, gw, dx):
+            step = 0.0
+            for j in range(6):
+                step = max(step, abs(dx[j]))
+        out_step[i] = step
+        if not step < np.inf:
+            for j in range(7):
+                out_qpos[i, j] = qpos[i, j]
+            continue
+        for j in range(3):
+            out_qpos[i, j] = qpos[i, j] + dx[j]
+        _rotate_world(q, dx[3], dx[4], dx[5])
+        for j in range(4):
+            out_qpos[i, 3 + j] = q[j]
+
+
+@njit(cache=True)
+def _wrench_at(p, act, t, q):
+    """Net wrench (6,) and Jacobian (6, 6) at pose ``(t, q)`` for one packed vector
+    (a test hook for the analytic Jacobian)."""
+    geom = np.empty(_N_GEOM)
+    _expand(p, geom)
+    rot = np.empty(9)
+    _quat_to_mat(q, rot)
+    g, jac = np.empty(6), np.empty((6, 7))
+    _wrench(geom, act, t, rot, g, jac, True)
+    return g, jac[:, :6].copy()
+
+
+# ============================================================== Python wrappers
+def _check_packed(packed: np.ndarray) -> np.ndarray:
+    packed = np.asarray(packed, dtype=np.float64)
+    if packed.ndim != 2 or packed.shape[1] != N_PACKED:
+        raise ValueError(
+            f"packed must have shape (m, {N_PACKED}) (stack pack_params vectors), "
+            f"got {packed.shape}"
+        )
+    if not np.all(np.isfinite(packed)):
+        bad = int(np.argwhere(~np.isfinite(packed))[0, 0])
+        raise ValueError(f"packed parameter set {bad} has non-finite values")
+
+    def positive(field: str, allow_zero: bool = False) -> None:
+        values = packed[:, LAYOUT[field]]
+        bad = values < 0 if allow_zero else values <= 0
+        if bad.any():
+            row = int(np.argwhere(bad)[0, 0])
+            raise ValueError(
+                f"packed parameter set {row}: {field} must be "
+                f"{'non-negative' if allow_zero else 'positive'}, got {values[row].tolist()}"
+            )
+
+    positive("tmj.stiffness")
+    positive("food.stiffness")
+    positive("mandible.mass", allow_zero=True)
+    positive("gravity", allow_zero=True)
+    for name in MUSCLE_NAMES:
+        positive(f"muscles.{name}.max_force", allow_zero=True)
+        gap = packed[:, LAYOUT[f"muscles.{name}.origin"]] - packed[
+            :, LAYOUT[f"muscles.{name}.insertion"]
+        ]
+        short = np.linalg.norm(gap, axis=1) < 1e-9
+        if short.any():
+            row = int(np.argwhere(short)[0, 0])
+            raise ValueError(
+                f"packed parameter set {row}: muscles.{name} insertion coincides with its origin"
+            )
+    return np.ascontiguousarray(packed)
+
+
+def _check_max_iter(max_iter: int) -> int:
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+        raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
+    return int(max_iter)
+
+
+def _not_settled(count: int, total: int, where: tuple[int, int], activation: np.ndarray,
+                 max_iter: int) -> NotSettledError:
+    s, j = where
+    return NotSettledError(
+        f"kernel: {count} of {total} cases did not converge in {max_iter} Newton iterations "
+        f"(e.g. parameter set {s}, activation row {j}: {activation[j].tolist()})"
+    )
+
+
+def solve_equilibria(
+    packed: np.ndarray, activation: np.ndarray, *, _max_iter: int = MAX_ITER
+) -> dict[str, np.ndarray]:
+    """Static equilibria of every parameter set for every activation row.
+
+    Parameters
+    ----------
+    packed : numpy.ndarray
+        ``(m, N_PACKED)`` parameter sets from :func:`pack_params` (SI).
+    activation : numpy.ndarray
+        ``(n, 8)`` activations in [0, 1], :data:`jawlab.model.patterns.ACTUATORS` order.
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``food`` (the tooth on the food), ``tmj_left``, ``tmj_right`` (each condyle
+        on the skull): ``(m, n, 3)`` forces in N; ``translation`` ``(m, n, 3)`` of
+        the centre of mass in m; ``rotation`` ``(m, n, 3)`` rotation vectors in rad.
+
+    Raises
+    ------
+    ValueError
+        Malformed or non-physical inputs.
+    jawlab.solvers.result.NotSettledError
+        Any case did not converge; no numbers are returned then.
+    """
+    packed = _check_packed(packed)
+    activation = check_activation(activation)
+    max_iter = _check_max_iter(_max_iter)
+    m, n = packed.shape[0], activation.shape[0]
+    out = {k: np.empty((m, n, 3)) for k in ("food", "tmj_left", "tmj_right", "translation",
+                                             "rotation")}
+    status = np.empty((m, n), dtype=np.int64)
+    if m and n:
+        _solve_kernel(packed, activation, max_iter, out["food"], out["tmj_left"],
+                      out["tmj_right"], out["translation"], out["rotation"], status)
+    failed = status < 0
+    if failed.any():
+        s, j = np.argwhere(failed)[0]
+        raise _not_settled(int(failed.sum()), m * n, (int(s), int(j)), activation, max_iter)
+    return out
+
+
+def peak_forces(
+    packed: np.ndarray, activation: np.ndarray, *, _max_iter: int = MAX_ITER
+) -> np.ndarray:
+    """Peak forces of every parameter set over the activation rows, fused with the solve.
+
+    Parameters
+    ----------
+    packed : numpy.ndarray
+        ``(m, N_PACKED)`` parameter sets from :func:`pack_params` (SI).
+    activation : numpy.ndarray
+        ``(n, 8)`` activations in [0, 1], ``n >= 1``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(m, 3, 5)`` in N: locations in :data:`jawlab.solvers.peaks.LOCATIONS` order (tooth,
+        tmj_left, tmj_right), directions in :data:`jawlab.solvers.peaks.DIRECTIONS` order
+        (left +x, occlusion +y, protrusion +z, right -x, retraction -z); each is the
+        maximum of that component over the ``n`` rows.  Memory is O(m), never O(m n).
+
+    Raises
+    ------
+    ValueError
+        Malformed or non-physical inputs, or no activation rows.
+    jawlab.solvers.result.NotSettledError
+        Any case did not converge.
+    """
+    packed = _check_packed(packed)
+    activation = check_activation(activation)
+    max_iter = _check_max_iter(_max_iter)
+    if activation.shape[0] == 0:
+        raise ValueError("peak_forces needs at least one activation row")
+    m = packed.shape[0]
+    peaks = np.empty((m, len(LOCATIONS), len(DIRECTIONS)))
+    failures = np.zeros(m, dtype=np.int64)
+    first = np.full(m, -1, dtype=np.int64)
+    if m:
+        _peaks_kernel(packed, activation, max_iter, _DIR_AXIS, _DIR_SIGN, peaks, failures, first)
+    if failures.any():
+        s = int(np.argmax(failures > 0))
+        raise _not_settled(int(failures.sum()), m * activation.shape[0], (s, int(first[s])),
+                           activation, max_iter)
+    return peaks
+
+
+def tangent_steps(
+    packed: np.ndarray, which: np.ndarray, activation: np.ndarray, qpos: np.ndarray,
+    wrench: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Newton steps for MuJoCo's static solver: the analytic Jacobian applied to a
+    generalised force measured by MuJoCo.
+
+    Parameters
+    ----------
+    packed : numpy.ndarray
+        ``(m, N_PACKED)`` parameter sets (one per compiled jaw).
+    which : numpy.ndarray
+        ``(n,)`` integer index into ``packed`` for each case.
+    activation : numpy.ndarray
+        ``(n, 8)`` activations.
+    qpos : numpy.ndarray
+        ``(n, 7)`` free-joint poses (m, unit quaternion).
+    wrench : numpy.ndarray
+        ``(n, 6)`` MuJoCo's generalised force at ``qpos``: force (N, world frame) and
+        moment about the centre of mass (N m, body frame).
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        The stepped poses ``(n, 7)`` and each step's max-norm ``(n,)`` in m and rad
+        (``inf``, pose unchanged, where the Jacobian is singular).
+    """
+    n = qpos.shape[0]
+    out_qpos, out_step = np.empty((n, 7)), np.empty(n)
+    if n:
+        _tangent_steps(np.ascontiguousarray(packed, dtype=np.float64),
+                       np.ascontiguousarray(which, dtype=np.int64),
+                       np.ascontiguousarray(activation, dtype=np.float64),
+                       np.ascontiguousarray(qpos, dtype=np.float64),
+                       np.ascontiguousarray(wrench, dtype=np.float64), out_qpos, out_step)
+    return out_qpos, out_step
+
+
+def threads() -> int:
+    """Threads the kernels run on (numba's pool; set with ``NUMBA_NUM_THREADS``)."""
+    return numba.get_num_threads()

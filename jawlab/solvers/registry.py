@@ -1,0 +1,185 @@
+"""The solvers, declared once: every command, notebook parameter check and book table
+that names a solver reads this registry.
+
+A solver turns cases - (parameters, tooth) pairs - into :class:`Equilibria` over a set
+of activation rows, in two steps so that workers can cache the first:
+
+* ``prepare(params, tooth)``: what the solver needs of one case (a compiled MuJoCo jaw
+  for the MuJoCo solvers, a packed parameter vector for the kernel);
+* ``solve(prepared, activation, threads=..., options=...)``: the equilibria of every
+  prepared case for every activation row.
+
+Adding a solver is one :class:`Solver` entry in :data:`SOLVERS`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from jawlab.model.compiled import CompiledJaw, rotvec_to_quat
+from jawlab.model.params import JawParams
+from jawlab.model.patterns import activations
+from jawlab.solvers import kernel
+from jawlab.solvers.dynamic import DynamicOptions, solve_dynamic_many
+from jawlab.solvers.result import Equilibria
+from jawlab.solvers.static import StaticOptions, _setting, solve_static_many
+
+#: The solver the book states its physics with, and every command's default.
+DEFAULT_SOLVER = "static"
+
+
+@dataclass(frozen=True)
+class KernelOptions:
+    """The compiled kernel's settings (fixed at compile time; shown, not changed)."""
+
+    force_tol: float = _setting(kernel.FORCE_TOL, "converged: net force below this (N)")
+    moment_tol: float = _setting(kernel.MOMENT_TOL, "converged: net moment below this (N m)")
+    step_tol: float = _setting(kernel.STEP_TOL, "converged: Newton step below this (m, rad)")
+    max_iter: int = _setting(kernel.MAX_ITER, "Newton iterations before giving up")
+
+
+def _prepare_mujoco(params: JawParams, tooth: str) -> CompiledJaw:
+    return CompiledJaw(params, tooth)
+
+
+@dataclass(frozen=True)
+class PackedCase:
+    """What the kernel needs of one case: the packed parameter vector, and the tooth."""
+
+    tooth: str
+    packed: np.ndarray
+
+
+def _prepare_kernel(params: JawParams, tooth: str) -> PackedCase:
+    return PackedCase(tooth, kernel.pack_params(params, tooth))
+
+
+def _solve_static(prepared, activation, *, threads=None, options=None):
+    return solve_static_many(prepared, activation, threads=threads,
+                             options=options or StaticOptions())
+
+
+def _solve_dynamic(prepared, activation, *, threads=None, options=None):
+    return solve_dynamic_many(prepared, activation, threads=threads,
+                              options=options or DynamicOptions())
+
+
+def _solve_kernel(prepared, activation, *, threads=None, options=None):
+    """The compiled kernel, as :class:`Equilibria` (poses rebuilt from its translations
+    and rotation vectors).  ``threads`` sets numba's pool for this call."""
+    import numba
+
+    if not len(prepared):
+        return []
+    packed = np.stack([c.packed for c in prepared])
+    saved = numba.get_num_threads()
+    if threads:
+        numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
+    try:
+        out = kernel.solve_equilibria(packed, activation)
+    finally:
+        numba.set_num_threads(saved)
+    com = packed[:, kernel.LAYOUT["mandible.centre_of_mass"]]
+    result = []
+    for i, case in enumerate(prepared):
+        qpos = np.concatenate([com[i] + out["translation"][i], rotvec_to_quat(out["rotation"][i])],
+                              axis=1)
+        result.append(Equilibria(
+            tooth=case.tooth, solver="kernel", activation=activation, food=out["food"][i],
+            tmj_left=out["tmj_left"][i], tmj_right=out["tmj_right"][i], qpos=qpos,
+            translation=out["translation"][i], rotation=out["rotation"][i]))
+    return result
+
+
+@dataclass(frozen=True)
+class Solver:
+    """One solver: its name, what it is, and how it runs."""
+
+    name: str
+    summary: str  # one line, for --help and the book's solver table
+    prepare: Callable[[JawParams, str], Any]
+    solve: Callable[..., list[Equilibria]]
+    options: Any = field(repr=False)  # default settings (a dataclass instance)
+    #: Parameter sets per chunk of work handed to an executor: enough work to
+    #: amortise scheduling (about 0.1-0.5 s a chunk).
+    chunk_cases: int = 8
+
+    def settings(self) -> list[dict[str, Any]]:
+        """The settings as rows: setting, value, meaning (with its unit)."""
+        return [{"solver": self.name, "setting": f.name,
+                 "value": float(getattr(self.options, f.name)),
+                 "meaning": f.metadata.get("meaning", "")} for f in fields(self.options)]
+
+
+SOLVERS: dict[str, Solver] = {s.name: s for s in (
+    Solver("static", "Newton's method on MuJoCo's generalised forces (the reference)",
+           _prepare_mujoco, _solve_static, StaticOptions(), chunk_cases=8),
+    Solver("dynamic", "MuJoCo ramp-and-settle dynamics, as the paper did in ADAMS",
+           _prepare_mujoco, _solve_dynamic, DynamicOptions(), chunk_cases=4),
+    Solver("kernel", "compiled (numba) Newton on the same physics, cross-validated "
+           "against MuJoCo static", _prepare_kernel, _solve_kernel, KernelOptions(),
+           chunk_cases=256),
+)}
+
+
+def get_solver(name: str) -> Solver:
+    """The registered solver ``name``; ``ValueError`` naming the choices otherwise."""
+    try:
+        return SOLVERS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown solver {name!r} (choose from {', '.join(SOLVERS)})") from None
+
+
+def solve_cases_now(
+    cases: Sequence[tuple[JawParams, str]],
+    activation: np.ndarray | None = None,
+    *,
+    solver: str = DEFAULT_SOLVER,
+    threads: int | None = None,
+) -> list[Equilibria]:
+    """Equilibria of each (parameters, tooth) case in this process (default: all 256
+    patterns)."""
+    chosen = get_solver(solver)
+    for params, tooth in cases:
+        params.tooth(tooth)  # a clear error naming an unknown tooth
+    prepared = [chosen.prepare(p, t) for p, t in cases]
+    return chosen.solve(prepared, activations() if activation is None else activation,
+                        threads=threads)
+
+
+def solve_many(
+    jaws: Sequence[CompiledJaw],
+    activation: np.ndarray | None = None,
+    *,
+    solver: str = DEFAULT_SOLVER,
+    threads: int | None = None,
+) -> list[Equilibria]:
+    """Equilibria of compiled jaws for each activation row (default: all 256 patterns)."""
+    chosen = get_solver(solver)
+    prepared = (list(jaws) if chosen.prepare is _prepare_mujoco
+                else [chosen.prepare(j.params, j.tooth) for j in jaws])
+    return chosen.solve(prepared, activations() if activation is None else activation,
+                        threads=threads)
+
+
+def solve_teeth(
+    params: JawParams,
+    teeth: Sequence[str] | None = None,
+    *,
+    solver: str = DEFAULT_SOLVER,
+    threads: int | None = None,
+) -> list[Equilibria]:
+    """All 256 patterns at each tooth (default: every tooth the parameters define)."""
+    teeth = list(params.teeth if teeth is None else teeth)
+    return solve_cases_now([(params, t) for t in teeth], solver=solver, threads=threads)
+
+
+def settings_table():
+    """Every solver's settings (solver, setting, value, meaning), from the registry."""
+    import pandas as pd
+
+    return pd.DataFrame([row for s in SOLVERS.values() for row in s.settings()])

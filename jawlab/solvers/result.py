@@ -1,0 +1,50 @@
+"""The result of a solver: one equilibrium per (tooth, activation pattern)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from jawlab.errors import NotSettledError
+from jawlab.model.patterns import ACTUATORS
+
+__all__ = ["Equilibria", "NotSettledError"]  # the error is re-exported: solvers raise it
+
+
+@dataclass(frozen=True, eq=False)
+class Equilibria:
+    """Equilibria of one jaw model (one bite point) over a set of activation vectors.
+
+    Forces in newtons, in the paper's axes (x left, y up, z anterior):
+    ``food``, the force the tooth exerts on the food; ``tmj_left`` and
+    ``tmj_right``, the force each condyle exerts on the skull.
+    """
+
+    tooth: str
+    solver: str
+    activation: np.ndarray  # (n, 8) in actuator order, 0..1
+    food: np.ndarray  # (n, 3) N
+    tmj_left: np.ndarray  # (n, 3) N
+    tmj_right: np.ndarray  # (n, 3) N
+    qpos: np.ndarray  # (n, 7) free-joint pose: centre of mass (m) and orientation quaternion
+    translation: np.ndarray  # (n, 3) m, displacement of the centre of mass
+    rotation: np.ndarray  # (n, 3) rad, rotation vector of the mandible
+
+    def __len__(self) -> int:
+        return self.food.shape[0]
+
+    @property
+    def patterns(self) -> np.ndarray:
+        """Pattern index of each case (for on/off activations)."""
+        bits = (self.activation > 0.5).astype(np.int64)
+        return bits @ (1 << np.arange(len(ACTUATORS)))
+
+    def force(self, location: str) -> np.ndarray:
+        """Force (n, 3) at ``tooth``, ``tmj_left`` or ``tmj_right``."""
+        try:
+            return {"tooth": self.food, "tmj_left": self.tmj_left, "tmj_right": self.tmj_right}[
+                location
+            ]
+        except KeyError:
+            raise ValueError(f"unknown location {location!r}") from None

@@ -1,0 +1,270 @@
+"""Static solver: Newton's method on the MuJoCo model's generalised forces.
+
+At rest the mandible is in equilibrium when the generalised force
+``f(q) = qfrc_passive + qfrc_actuator - qfrc_bias`` vanishes (spring, muscle and
+gravity forces; velocity terms are zero).  One explicit-Euler step of length
+``h`` from rest gives ``qvel = h * M(q)^-1 f(q)``, so a single-step
+``mujoco.rollout`` evaluates ``g(q) = M^-1 f(q)`` for thousands of poses, and of
+different models, at once, in C, on a thread pool.  ``g`` and ``f`` have the
+same roots.
+
+The residual is always MuJoCo's.  The Newton step uses the analytic Jacobian of
+the same physics written out in :mod:`jawlab.solvers.kernel`, so convergence is quadratic
+(three or four evaluations per case); the residual at the unloaded pose, where
+every case starts, is linear in the activations and comes from nine evaluations
+per model.  A case that is still going after ``fd_after`` steps (a model the
+analytic Jacobian does not describe) continues with finite-difference Jacobians
+of the MuJoCo residual.  Convergence is declared when the step the measured
+residual asks for is below ``step_tol``, which bounds the force error by the
+spring stiffness times that step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import mujoco
+import mujoco.rollout
+import numpy as np
+
+from jawlab.model.compiled import CompiledJaw, default_threads, integrate_free, per_case
+from jawlab.solvers import kernel
+from jawlab.solvers.checks import MAX_ROTATION, check_activation
+from jawlab.solvers.result import Equilibria, NotSettledError
+
+_RESIDUAL_STEP = 1e-3  # s; only scales qvel, which is divided out again
+
+
+def _setting(default, meaning: str):
+    """A solver setting with its meaning and unit (shown in the book's solver table)."""
+    return field(default=default, metadata={"meaning": meaning})
+
+
+@dataclass(frozen=True)
+class StaticOptions:
+    # Force error below about 1e-6 N at the default step tolerance.
+    step_tol: float = _setting(1e-12, "converged when the largest Newton step is below this "
+                                      "(m, rad)")
+    max_iter: int = _setting(40, "Newton iterations before giving up")
+    fd_step: float = _setting(1e-7, "finite-difference step for Jacobians (m, rad)")
+    fd_after: int = _setting(8, "analytic Newton steps before a case falls back to finite "
+                                "differences")
+
+
+def residual_model(jaw: CompiledJaw) -> mujoco.MjModel:
+    """A copy of the jaw's model whose one step from rest is ``qvel = h M^-1 f(q)``.
+
+    Cached on the jaw: compiling costs about a millisecond.
+    """
+    cached = jaw.cache.get("residual_model")
+    if cached is not None:
+        return cached
+    m = jaw.solver_copy()
+    # Plain explicit Euler with every velocity-dependent term off.
+    m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    m.opt.timestep = _RESIDUAL_STEP
+    m.dof_damping[:] = 0.0
+    m.tendon_damping[:] = 0.0
+    jaw.cache["residual_model"] = m
+    return m
+
+
+class ResidualEvaluator:
+    """Batched ``g(q) = M(q)^-1 f(q)`` and sensor readings for a set of jaws."""
+
+    def __init__(self, jaws: Sequence[CompiledJaw], threads: int | None = None):
+        self.jaws = list(jaws)
+        self.models = [residual_model(j) for j in self.jaws]
+        self.threads = default_threads() if threads is None else threads
+        self._pool = mujoco.rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
+        self._data = [mujoco.MjData(self.models[0]) for _ in range(max(1, self.threads))]
+        #: The jaws' parameters for the kernel's analytic Jacobian (one row per jaw).
+        self.packed = np.stack([kernel.pack_params(j.params, j.tooth) for j in self.jaws])
+
+    def close(self) -> None:
+        self._pool.close()
+
+    def __enter__(self) -> ResidualEvaluator:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __call__(
+        self, qpos: np.ndarray, ctrl: np.ndarray, which: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(g (n, nv), sensordata (n, nsensordata)) at poses ``qpos`` of jaws ``which``, from rest."""
+        jaw = self.jaws[0]
+        state0 = jaw.initial_states(qpos)
+        n = qpos.shape[0]
+        models = per_case(self.models, which)
+        state = np.empty((n, 1, jaw.nstate))
+        sensordata = np.empty((n, 1, self.models[0].nsensordata))
+        # Shapes are right by construction; the wrapper's checks cost a call per model.
+        self._pool.rollout(
+            models, self._data, state0,
+            np.ascontiguousarray(ctrl[:, None, :]), nstep=1, skip_checks=True,
+            state=state, sensordata=sensordata,
+        )
+        # Sensors are computed inside the step at the pre-step pose, i.e. at qpos.
+        return state[:, 0, jaw.qvel_slice] / _RESIDUAL_STEP, sensordata[:, 0, :]
+
+
+def _fd_jacobian(evaluate, qpos, ctrl, which, g0, eps) -> np.ndarray:
+    """Forward-difference Jacobian (n, nv, nv) of g at the poses ``qpos``."""
+    n, nv = g0.shape
+    eye = np.eye(nv) * eps
+    perturbed = np.concatenate(
+        [integrate_free(qpos, np.broadcast_to(eye[i], (n, nv))) for i in range(nv)]
+    )
+    g, _ = evaluate(perturbed, np.tile(ctrl, (nv, 1)), np.tile(which, nv))
+    return np.stack([(g[i * n : (i + 1) * n] - g0) / eps for i in range(nv)], axis=-1)
+
+
+def _basis(jaws: Sequence[CompiledJaw], nu: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The idle jaw and each muscle alone at the unloaded pose, for every jaw: the
+    activations (njaw * (nu + 1), nu), each row's jaw, and the poses.
+
+    At a fixed pose the generalised force is linear in the activations (each actuator
+    adds ``max_force * ctrl`` along its tendon) and M does not depend on them, so
+    ``v(a) = v(0) + sum_k a_k [v(e_k) - v(0)]`` for g and for its Jacobian: these
+    nine rows per jaw serve any number of patterns.
+    """
+    basis = np.tile(np.vstack([np.zeros(nu), np.eye(nu)]), (len(jaws), 1))
+    basis_model = np.repeat(np.arange(len(jaws)), nu + 1)
+    q0 = np.repeat(np.stack([j.qpos0 for j in jaws]), nu + 1, axis=0)
+    return basis, basis_model, q0
+
+
+def _unloaded_residual(evaluate, activation, which) -> np.ndarray:
+    """g at the unloaded pose for every case, by linearity from :func:`_basis`."""
+    nmodel, nu = len(evaluate.jaws), activation.shape[1]
+    basis, basis_model, q0 = _basis(evaluate.jaws, nu)
+    g_b, _ = evaluate(q0, basis, basis_model)
+    g_b = g_b.reshape(nmodel, nu + 1, -1)
+    g_idle = g_b[which, 0]
+    return g_idle + np.einsum("nk,nki->ni", activation, g_b[which, 1:] - g_idle[:, None])
+
+
+def rest_stiffness(jaws: Sequence[CompiledJaw], activation: np.ndarray,
+                   eps: float = StaticOptions.fd_step) -> np.ndarray:
+    """Stiffness ``K = -df/dq`` (N/m, N/rad, N m/m, N m/rad) of each jaw at its unloaded
+    pose under each activation row, measured on the MuJoCo model: (njaw, n, 6, 6).
+
+    Forward differences of ``g = M^-1 f`` (seven evaluations each) for the rows of
+    :func:`_basis`, which give every activation row's by linearity.  Coordinates are
+    the free joint's (translation, body-frame rotation); at the unloaded pose the body
+    frame is the world frame.
+    """
+    activation = check_activation(activation, jaws[0].model.nu)
+    nmodel, nu = len(jaws), activation.shape[1]
+    basis, basis_model, q0 = _basis(jaws, nu)
+    with ResidualEvaluator(jaws, threads=1) as evaluate:
+        g0, _ = evaluate(q0, basis, basis_model)
+        jac = _fd_jacobian(evaluate, q0, basis, basis_model, g0, eps)
+    mass = np.stack([j.mass_diag for j in jaws])
+    jac = jac.reshape(nmodel, nu + 1, *jac.shape[1:])
+    idle = jac[:, :1]
+    pattern_jac = idle + np.einsum("nk,mkij->mnij", activation, jac[:, 1:] - idle)
+    return -mass[:, None, :, None] * pattern_jac
+
+
+def _fd_steps(evaluate, qpos, activation, which, g, eps) -> tuple[np.ndarray, np.ndarray]:
+    """Newton steps with a finite-difference Jacobian: the fallback for a case the
+    analytic Jacobian does not contract (a model the kernel does not describe)."""
+    inv = np.linalg.inv(_fd_jacobian(evaluate, qpos, activation, which, g, eps))
+    step = -np.einsum("nij,nj->ni", inv, g)
+    return integrate_free(qpos, step), np.abs(step).max(axis=1)
+
+
+def _newton(evaluate, activation, which, options) -> tuple[np.ndarray, np.ndarray]:
+    """Newton's method on MuJoCo's generalised force, per case from its unloaded pose.
+
+    The residual is always MuJoCo's; the Jacobian is the analytic one of
+    :mod:`jawlab.solvers.kernel` (the same physics written out by hand), so convergence is
+    quadratic and a case needs three or four evaluations.  A case is done when the
+    step its measured residual asks for is below ``step_tol``: the pose is then
+    within about that distance of the root and its sensors are already read.
+    """
+    n = activation.shape[0]
+    mass = np.stack([j.mass_diag for j in evaluate.jaws])[which]
+    # Each case starts from its own jaw's unloaded pose (centres of mass may differ).
+    qpos = np.stack([j.qpos0 for j in evaluate.jaws])[which]
+    g = _unloaded_residual(evaluate, activation, which)
+    sensors = np.zeros((n, evaluate.models[0].nsensordata))
+    measured = np.zeros(n, dtype=bool)  # sensors read at the current pose
+    active = np.arange(n)
+    for iteration in range(options.max_iter):
+        if iteration < options.fd_after:
+            moved, step = kernel.tangent_steps(evaluate.packed, which[active], activation[active],
+                                               qpos[active], g[active] * mass[active])
+        else:
+            # Newton with an exact Jacobian needs three or four steps; a case still
+            # going after this many has a model the analytic Jacobian does not describe.
+            moved, step = _fd_steps(evaluate, qpos[active], activation[active], which[active],
+                                    g[active], options.fd_step)
+        done = measured[active] & (step < options.step_tol)
+        active, moved, step = active[~done], moved[~done], step[~done]
+        if active.size == 0:
+            return qpos, sensors
+        if not np.all(np.isfinite(step)):
+            raise NotSettledError(
+                f"static solver: singular Jacobian in {int((~np.isfinite(step)).sum())} of "
+                f"{n} cases")
+        g_new, sensors[active] = evaluate(moved, activation[active], which[active])
+        qpos[active], measured[active], g[active] = moved, True, g_new
+    raise NotSettledError(
+        f"static solver: {active.size} of {n} cases did not converge in "
+        f"{options.max_iter} Newton iterations"
+    )
+
+
+def equilibria_from(jaw: CompiledJaw, solver: str, activation, qpos, sensors) -> Equilibria:
+    forces = jaw.spring_forces(sensors)
+    translation, rotation = jaw.displacement(qpos)
+    angle = np.linalg.norm(rotation, axis=1)
+    if np.any(angle > MAX_ROTATION):
+        k = int(np.argmax(angle))
+        raise NotSettledError(
+            f"{solver} solver: implausible equilibrium at tooth {jaw.tooth} (mandible rotated "
+            f"{angle[k]:.2f} rad for activation {activation[k].tolist()})"
+        )
+    return Equilibria(
+        tooth=jaw.tooth, solver=solver, activation=activation, food=forces["food"],
+        tmj_left=forces["tmj_left"], tmj_right=forces["tmj_right"], qpos=qpos,
+        translation=translation, rotation=rotation,
+    )
+
+
+def solve_static_many(
+    jaws: Sequence[CompiledJaw],
+    activation: np.ndarray,
+    *,
+    options: StaticOptions = StaticOptions(),
+    threads: int | None = None,
+) -> list[Equilibria]:
+    """Equilibria of every jaw for every row of ``activation`` (n, 8), in one batch."""
+    if not jaws:
+        return []
+    activation = check_activation(activation, jaws[0].model.nu)
+    n = activation.shape[0]
+    which = np.repeat(np.arange(len(jaws)), n)
+    with ResidualEvaluator(jaws, threads) as evaluate:
+        qpos, sensors = _newton(evaluate, np.tile(activation, (len(jaws), 1)), which, options)
+    return [
+        equilibria_from(jaw, "static", activation, qpos[i * n : (i + 1) * n],
+                        sensors[i * n : (i + 1) * n])
+        for i, jaw in enumerate(jaws)
+    ]
+
+
+def solve_static(
+    jaw: CompiledJaw,
+    activation: np.ndarray,
+    *,
+    options: StaticOptions = StaticOptions(),
+    threads: int | None = None,
+) -> Equilibria:
+    """Equilibrium pose and forces for each row of ``activation`` (n, 8)."""
+    return solve_static_many([jaw], activation, options=options, threads=threads)[0]
