@@ -8,14 +8,21 @@ microseconds per equilibrium per core for
 (b) the MuJoCo dynamic solver (:func:`jawlab.dynamic.solve_dynamic_many`),
 (c) the kernel's :func:`jawlab.kernel.solve_equilibria`,
 (d) the kernel's fused :func:`jawlab.kernel.peak_forces`,
+(e) the kernel's previous algorithm (plain Newton from the unloaded pose, exact
+    Jacobian at every step; ``kernel._solve_reference``) on the same batch as (c),
 
 each after a warm-up call, and the time each would need for the global sensitivity
-analysis: 31,744 parameter sets x 256 patterns.
+analysis: 31,744 parameter sets x 256 patterns.  Then the one-at-a-time analysis'
+size at M1 (254 parameter sets x 256 patterns) through ``solve_equilibria``, with its
+one-off costs (import, loading the compiled cache or compiling) measured separately
+in a fresh process.
 """
 
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 
@@ -24,6 +31,7 @@ import numpy as np
 
 from jawlab import kernel
 from jawlab.compiled import CompiledJaw, default_threads
+from jawlab.designs import oat_design
 from jawlab.dynamic import solve_dynamic_many
 from jawlab.params import default_params
 from jawlab.patterns import activations
@@ -89,8 +97,11 @@ def main() -> None:
         lambda: kernel.solve_equilibria(packed, activation), args.repeat), numba_threads))
     rows.append(("kernel peak_forces", n_kernel, timed(
         lambda: kernel.peak_forces(packed, activation), args.repeat), numba_threads))
+    kernel._solve_reference(packed[:2], activation)
+    rows.append(("kernel old plain Newton", n_kernel, timed(
+        lambda: kernel._solve_reference(packed, activation), args.repeat), numba_threads))
 
-    fused = rows[-1]
+    fused = rows[3]  # kernel peak_forces
     fused_us = fused[2] * fused[3] / fused[1] * 1e6
     total = GLOBAL_SETS * PATTERNS
     print(f"threads: MuJoCo rollout {mujoco_threads}, numba {numba_threads} "
@@ -102,6 +113,49 @@ def main() -> None:
         projected = seconds / count * total
         print(f"{name:<24} {count:>11,} {seconds:>8.3f} {count / seconds:>11,.0f} "
               f"{us:>11.2f} {us / fused_us:>14.1f} {_duration(projected):>11}")
+    new, old = rows[2][2], rows[-1][2]
+    print(f"solve_equilibria: new / old plain Newton = {new / old:.2f} (same batch, same run)")
+    oat(activation, args.repeat)
+
+
+_FRESH = '''
+import time
+start = time.perf_counter()
+import numpy as np
+from jawlab import kernel
+from jawlab.designs import oat_design
+from jawlab.params import default_params
+from jawlab.patterns import activations
+imported = time.perf_counter()
+params = default_params()
+packed = np.stack([kernel.pack_params(s.apply(params), "M1") for s in oat_design(params)])
+activation = activations()
+t0 = time.perf_counter()
+kernel.solve_equilibria(packed, activation)
+t1 = time.perf_counter()
+kernel.solve_equilibria(packed, activation)
+t2 = time.perf_counter()
+print(imported - start, (t1 - t0) - (t2 - t1), t2 - t1)
+'''
+
+
+def oat(activation: np.ndarray, repeat: int) -> None:
+    """``solve_equilibria`` on the one-at-a-time design at M1 (254 sets x 256 patterns)."""
+    params = default_params()
+    packed = np.stack([kernel.pack_params(s.apply(params), "M1") for s in oat_design(params)])
+    count = packed.shape[0] * activation.shape[0]
+    seconds = timed(lambda: kernel.solve_equilibria(packed, activation), repeat)
+    old = timed(lambda: kernel._solve_reference(packed, activation), repeat)
+    fresh = subprocess.run([sys.executable, "-c", _FRESH], capture_output=True, text=True,
+                           check=True).stdout.split()
+    imported, first_extra, _ = (float(v) for v in fresh)
+    nthreads = kernel.threads()
+    print(f"OAT at M1: {packed.shape[0]} sets x {activation.shape[0]} patterns = {count:,} "
+          f"equilibria, solve_equilibria (forces, translations, rotations) "
+          f"{seconds:.3f} s compute ({seconds * nthreads / count * 1e6:.2f} us/eq/core; "
+          f"old plain Newton {old:.3f} s, ratio {seconds / old:.2f})")
+    print(f"  one-off in a fresh process: import jawlab.kernel {imported:.2f} s, "
+          f"first call's extra (cache load or compile) {first_extra:.2f} s")
 
 
 def _duration(seconds: float) -> str:

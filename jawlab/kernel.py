@@ -125,7 +125,9 @@ STEP_TOL = 1e-12  # m and rad, max-norm of a Newton step
 MAX_ROTATION = 1.0
 _COS_HALF_MAX = float(np.cos(MAX_ROTATION / 2))
 MAX_ITER = 50  # Newton typically needs 3-4
-_PROBE_STEP = 1e-7  # m or rad; see _newton
+_PROBE_STEP = 1e-7  # m or rad; see _newton_reference
+#: A chord step that shrinks by less than this factor asks for a fresh Jacobian.
+_CHORD_RATIO = 0.05
 
 # Peak reduction order: location (tooth, tmj_left, tmj_right) x direction.
 _DIR_AXIS = np.array([DIRECTIONS[d][0] for d in DIRECTIONS], dtype=np.int64)
@@ -352,8 +354,11 @@ def _settled(g):
 
 
 @njit(cache=True)
-def _newton(geom, act, max_iter, t, q, rot, g, jac, dx):
-    """Equilibrium pose ``(t, q)`` from the unloaded pose; ``rot`` holds R(q) on return.
+def _newton_reference(geom, act, max_iter, t, q, rot, g, jac, dx):
+    """Plain Newton from the unloaded pose with the exact Jacobian at every step (the
+    previous algorithm, kept as the reference the fast path is tested against).
+
+    Equilibrium pose ``(t, q)``; ``rot`` holds R(q) on return.
 
     Returns the number of Newton steps taken, or -1 if not converged within
     ``max_iter`` evaluations (or the Jacobian became singular or not finite).
@@ -392,6 +397,356 @@ def _newton(geom, act, max_iter, t, q, rot, g, jac, dx):
     return -1
 
 
+# ------------------------------------------------------- fast path (what the API runs)
+_FAST = {'contract'}  # fused multiply-add only: no reassociation, NaN and inf kept
+_N_LIN = 1 + N_ACTUATORS  # idle part, then one part per muscle at unit activation
+
+
+@njit(cache=True)
+def _linearise(geom, lin):
+    """Wrench and Jacobian at the unloaded pose, split by muscle, into ``lin`` (9, 6, 7).
+
+    At the unloaded pose every muscle's wrench and stiffness are proportional to its
+    activation (its direction and length do not depend on it) and the springs are at
+    rest, so ``J(0, a) = lin[0] + sum_k a_k lin[1 + k]`` (columns 0:6) and likewise the
+    wrench (column 6): ``lin[0]`` is the springs and the weight, ``lin[1 + k]`` muscle
+    ``k`` at full activation.  Depends on this parameter set only.
+    """
+    zero3 = np.zeros(3)
+    ident = np.array([1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0])
+    act = np.zeros(N_ACTUATORS)
+    g, jac = np.empty(6), np.empty((6, 7))
+    _wrench(geom, act, zero3, ident, g, jac, True)  # springs and weight only
+    for i in range(6):
+        for j in range(6):
+            lin[0, i, j] = jac[i, j]
+        lin[0, i, 6] = g[i]
+    for k in range(N_ACTUATORS):
+        b = _G_R0 + 3 * k
+        o = _G_ORIGIN + 3 * k
+        rx, ry, rz = geom[b], geom[b + 1], geom[b + 2]
+        dx = geom[o] - (geom[_G_COM] + rx)
+        dy = geom[o + 1] - (geom[_G_COM + 1] + ry)
+        dz = geom[o + 2] - (geom[_G_COM + 2] + rz)
+        inv_length = 1.0 / np.sqrt(dx * dx + dy * dy + dz * dz)
+        force = geom[_G_FORCE + k]
+        ux, uy, uz = dx * inv_length, dy * inv_length, dz * inv_length
+        for i in range(6):
+            g[i] = 0.0
+            for j in range(6):
+                jac[i, j] = 0.0
+        _add_point(g, jac, True, rx, ry, rz, force * ux, force * uy, force * uz,
+                   force * inv_length, ux, uy, uz)
+        for i in range(3):
+            for j in range(3):
+                jac[3 + i, j] = jac[j, 3 + i]
+        for i in range(6):
+            for j in range(6):
+                lin[1 + k, i, j] = jac[i, j]
+            lin[1 + k, i, 6] = g[i]
+
+
+@njit(cache=True, fastmath=_FAST)
+def _lu6(a, perm):
+    """LU factorisation with partial pivoting of ``a[:, :6]`` in place (unit lower
+    factor below the diagonal, reciprocal pivots on it, ``perm`` the row order).
+    False if the matrix is singular or not finite."""
+    for i in range(6):
+        perm[i] = i
+    for c in range(6):
+        piv, best = c, abs(a[c, c])
+        for i in range(c + 1, 6):
+            if abs(a[i, c]) > best:
+                piv, best = i, abs(a[i, c])
+        if not best > 0.0 or not best < np.inf:
+            return False
+        if piv != c:
+            for j in range(6):
+                a[c, j], a[piv, j] = a[piv, j], a[c, j]
+            perm[c], perm[piv] = perm[piv], perm[c]
+        inv = 1.0 / a[c, c]
+        a[c, c] = inv
+        for i in range(c + 1, 6):
+            factor = a[i, c] * inv
+            a[i, c] = factor
+            if factor != 0.0:
+                for j in range(c + 1, 6):
+                    a[i, j] -= factor * a[c, j]
+    return True
+
+
+@njit(cache=True, fastmath=_FAST)
+def _lu_step(a, perm, g, dx):
+    """``dx = -J^-1 g`` with ``J`` factorised by :func:`_lu6`; returns max |dx|
+    (``inf`` or NaN if not finite)."""
+    for i in range(6):
+        acc = -g[perm[i]]
+        for j in range(i):
+            acc -= a[i, j] * dx[j]
+        dx[i] = acc
+    step = 0.0
+    for i in range(5, -1, -1):
+        acc = dx[i]
+        for j in range(i + 1, 6):
+            acc -= a[i, j] * dx[j]
+        dx[i] = acc * a[i, i]
+        step = max(step, abs(dx[i]))
+    return step if step == step else np.inf
+
+
+@njit(cache=True, fastmath=_FAST)
+def _muscle_kinematics(geom, act, k, cx, cy, cz, rot):
+    """Lever arm, unit vector to the origin, force magnitude and stiffness of muscle k."""
+    b = _G_R0 + 3 * k
+    x0, y0, z0 = geom[b], geom[b + 1], geom[b + 2]
+    rx = rot[0] * x0 + rot[1] * y0 + rot[2] * z0
+    ry = rot[3] * x0 + rot[4] * y0 + rot[5] * z0
+    rz = rot[6] * x0 + rot[7] * y0 + rot[8] * z0
+    o = _G_ORIGIN + 3 * k
+    dx = geom[o] - (cx + rx)
+    dy = geom[o + 1] - (cy + ry)
+    dz = geom[o + 2] - (cz + rz)
+    inv_length = 1.0 / np.sqrt(dx * dx + dy * dy + dz * dz)
+    force = act[k] * geom[_G_FORCE + k]
+    return (rx, ry, rz, dx * inv_length, dy * inv_length, dz * inv_length, force,
+            force * inv_length)
+
+
+@njit(cache=True, fastmath=_FAST)
+def _spring_kinematics(geom, k, tx, ty, tz, rot):
+    """Lever arm and force of spring point ``k`` (a condyle or the bite point)."""
+    b = _G_R0 + 3 * k
+    x0, y0, z0 = geom[b], geom[b + 1], geom[b + 2]
+    rx = rot[0] * x0 + rot[1] * y0 + rot[2] * z0
+    ry = rot[3] * x0 + rot[4] * y0 + rot[5] * z0
+    rz = rot[6] * x0 + rot[7] * y0 + rot[8] * z0
+    stiff = geom[_G_K + k - N_ACTUATORS]
+    return (rx, ry, rz, -stiff * (tx + rx - x0), -stiff * (ty + ry - y0),
+            -stiff * (tz + rz - z0), stiff)
+
+
+@njit(cache=True, fastmath=_FAST)
+def _wrench_only(geom, act, t, rot, g):
+    """Net wrench at ``(t, rot)`` into ``g`` (the physics of :func:`_wrench`)."""
+    tx, ty, tz = t[0], t[1], t[2]
+    cx, cy, cz = geom[_G_COM] + tx, geom[_G_COM + 1] + ty, geom[_G_COM + 2] + tz
+    fx, fy, fz = 0.0, -geom[_G_WEIGHT], 0.0
+    mx, my, mz = 0.0, 0.0, 0.0
+    for k in range(N_ACTUATORS):
+        if act[k] == 0.0:
+            continue
+        rx, ry, rz, ux, uy, uz, force, _ = _muscle_kinematics(geom, act, k, cx, cy, cz, rot)
+        px, py, pz = force * ux, force * uy, force * uz
+        fx += px
+        fy += py
+        fz += pz
+        mx += ry * pz - rz * py
+        my += rz * px - rx * pz
+        mz += rx * py - ry * px
+    for k in range(N_ACTUATORS, _N_POINTS):
+        rx, ry, rz, px, py, pz, _ = _spring_kinematics(geom, k, tx, ty, tz, rot)
+        fx += px
+        fy += py
+        fz += pz
+        mx += ry * pz - rz * py
+        my += rz * px - rx * pz
+        mz += rx * py - ry * px
+    g[0], g[1], g[2], g[3], g[4], g[5] = fx, fy, fz, mx, my, mz
+
+
+@njit(cache=True, fastmath=_FAST)
+def _retract(q, vx, vy, vz):
+    """``q <- normalise(q + quat(0, v/2) * q)``: a rotation by the world-frame vector
+    ``v`` to first order (angle ``2 atan(|v|/2)``), without trigonometry."""
+    hx, hy, hz = 0.5 * vx, 0.5 * vy, 0.5 * vz
+    bw, bx, by, bz = q[0], q[1], q[2], q[3]
+    w = bw - hx * bx - hy * by - hz * bz
+    x = bx + hx * bw + hy * bz - hz * by
+    y = by - hx * bz + hy * bw + hz * bx
+    z = bz + hx * by - hy * bx + hz * bw
+    inv = 1.0 / np.sqrt(w * w + x * x + y * y + z * z)
+    q[0], q[1], q[2], q[3] = w * inv, x * inv, y * inv, z * inv
+
+
+@njit(cache=True, fastmath=_FAST)
+def _wrench_jac(geom, act, t, rot, g, jac):
+    """Net wrench and its Jacobian at ``(t, rot)``, equal to :func:`_wrench` with
+    ``want_jac`` to rounding, but accumulated as sums of a few outer products: per
+    point ``dF/dt = -alpha (I - u u^T)``, ``dF/dtheta = alpha (S_r + u w^T)``,
+    ``dM/dtheta = r F^T - (F.r) I + alpha (r r^T - (r.r) I + w w^T)``, ``w = r x u``."""
+    tx, ty, tz = t[0], t[1], t[2]
+    cx, cy, cz = geom[_G_COM] + tx, geom[_G_COM + 1] + ty, geom[_G_COM + 2] + tz
+    fx, fy, fz = 0.0, -geom[_G_WEIGHT], 0.0
+    mx, my, mz = 0.0, 0.0, 0.0
+    s_a = 0.0  # sum alpha
+    arx, ary, arz = 0.0, 0.0, 0.0  # sum alpha r
+    # sum alpha u u^T (symmetric)
+    uu00, uu01, uu02, uu11, uu12, uu22 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    # sum alpha u w^T
+    uw00, uw01, uw02, uw10, uw11, uw12, uw20, uw21, uw22 = (0.0,) * 9
+    # sum r F^T
+    rf00, rf01, rf02, rf10, rf11, rf12, rf20, rf21, rf22 = (0.0,) * 9
+    # sum alpha (r r^T + w w^T) (symmetric) and the diagonal sum F.r + alpha r.r
+    rr00, rr01, rr02, rr11, rr12, rr22 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    diag = 0.0
+    for k in range(N_ACTUATORS):
+        if act[k] == 0.0:
+            continue
+        rx, ry, rz, ux, uy, uz, force, alpha = _muscle_kinematics(geom, act, k, cx, cy, cz,
+                                                                  rot)
+        px, py, pz = force * ux, force * uy, force * uz
+        fx += px
+        fy += py
+        fz += pz
+        mx += ry * pz - rz * py
+        my += rz * px - rx * pz
+        mz += rx * py - ry * px
+        wx, wy, wz = ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux
+        aux, auy, auz = alpha * ux, alpha * uy, alpha * uz
+        awx, awy, awz = alpha * wx, alpha * wy, alpha * wz
+        s_a += alpha
+        arx += alpha * rx
+        ary += alpha * ry
+        arz += alpha * rz
+        uu00 += aux * ux
+        uu01 += aux * uy
+        uu02 += aux * uz
+        uu11 += auy * uy
+        uu12 += auy * uz
+        uu22 += auz * uz
+        uw00 += aux * wx
+        uw01 += aux * wy
+        uw02 += aux * wz
+        uw10 += auy * wx
+        uw11 += auy * wy
+        uw12 += auy * wz
+        uw20 += auz * wx
+        uw21 += auz * wy
+        uw22 += auz * wz
+        rf00 += rx * px
+        rf01 += rx * py
+        rf02 += rx * pz
+        rf10 += ry * px
+        rf11 += ry * py
+        rf12 += ry * pz
+        rf20 += rz * px
+        rf21 += rz * py
+        rf22 += rz * pz
+        arx_, ary_, arz_ = alpha * rx, alpha * ry, alpha * rz
+        rr00 += arx_ * rx + awx * wx
+        rr01 += arx_ * ry + awx * wy
+        rr02 += arx_ * rz + awx * wz
+        rr11 += ary_ * ry + awy * wy
+        rr12 += ary_ * rz + awy * wz
+        rr22 += arz_ * rz + awz * wz
+        diag += px * rx + py * ry + pz * rz + arx_ * rx + ary_ * ry + arz_ * rz
+    for k in range(N_ACTUATORS, _N_POINTS):
+        rx, ry, rz, px, py, pz, stiff = _spring_kinematics(geom, k, tx, ty, tz, rot)
+        fx += px
+        fy += py
+        fz += pz
+        mx += ry * pz - rz * py
+        my += rz * px - rx * pz
+        mz += rx * py - ry * px
+        s_a += stiff
+        arx_, ary_, arz_ = stiff * rx, stiff * ry, stiff * rz
+        arx += arx_
+        ary += ary_
+        arz += arz_
+        rf00 += rx * px
+        rf01 += rx * py
+        rf02 += rx * pz
+        rf10 += ry * px
+        rf11 += ry * py
+        rf12 += ry * pz
+        rf20 += rz * px
+        rf21 += rz * py
+        rf22 += rz * pz
+        rr00 += arx_ * rx
+        rr01 += arx_ * ry
+        rr02 += arx_ * rz
+        rr11 += ary_ * ry
+        rr12 += ary_ * rz
+        rr22 += arz_ * rz
+        diag += px * rx + py * ry + pz * rz + arx_ * rx + ary_ * ry + arz_ * rz
+    g[0], g[1], g[2], g[3], g[4], g[5] = fx, fy, fz, mx, my, mz
+    # dF/dt = -sum alpha (I - u u^T)
+    jac[0, 0], jac[0, 1], jac[0, 2] = uu00 - s_a, uu01, uu02
+    jac[1, 0], jac[1, 1], jac[1, 2] = uu01, uu11 - s_a, uu12
+    jac[2, 0], jac[2, 1], jac[2, 2] = uu02, uu12, uu22 - s_a
+    # dF/dtheta = skew(sum alpha r) + sum alpha u w^T; dM/dt is its transpose
+    jac[0, 3], jac[0, 4], jac[0, 5] = uw00, uw01 - arz, uw02 + ary
+    jac[1, 3], jac[1, 4], jac[1, 5] = uw10 + arz, uw11, uw12 - arx
+    jac[2, 3], jac[2, 4], jac[2, 5] = uw20 - ary, uw21 + arx, uw22
+    for i in range(3):
+        for j in range(3):
+            jac[3 + i, j] = jac[j, 3 + i]
+    # dM/dtheta = sum r F^T - (F.r) I + alpha (r r^T - (r.r) I + w w^T)
+    jac[3, 3], jac[3, 4], jac[3, 5] = rf00 + rr00 - diag, rf01 + rr01, rf02 + rr02
+    jac[4, 3], jac[4, 4], jac[4, 5] = rf10 + rr01, rf11 + rr11 - diag, rf12 + rr12
+    jac[5, 3], jac[5, 4], jac[5, 5] = rf20 + rr02, rf21 + rr12, rf22 + rr22 - diag
+
+
+@njit(cache=True)
+def _newton(geom, lin, act, max_iter, t, q, rot, g, lu, perm, dx):
+    """Equilibrium pose ``(t, q)`` from the unloaded pose; ``rot`` holds R(q) on return.
+
+    ``lin`` is this set's :func:`_linearise` (flattened to (9, 42)).  The first step
+    is the linear solution at the unloaded pose, assembled from ``lin``; the second a
+    Newton step with the exact Jacobian; then chord steps reuse that factorisation
+    while each shrinks the step at least :data:`_CHORD_RATIO`-fold, and a fresh
+    Jacobian is taken where one does not.  Returns the number of steps taken, or -1
+    if not converged within ``max_iter`` steps (or a Jacobian became singular or not
+    finite, or the root is turned over past :data:`MAX_ROTATION`).  Converged means
+    the net wrench is below tolerance, or the last step was below :data:`STEP_TOL`.
+    """
+    for i in range(3):
+        t[i] = 0.0
+    q[0], q[1], q[2], q[3] = 1.0, 0.0, 0.0, 0.0
+    _quat_to_mat(q, rot)
+    # J(0, a) | g(0, a) as the per-set linear parts weighted by the activations
+    flat = lu.reshape(42)
+    for i in range(42):
+        flat[i] = lin[0, i]
+    for k in range(N_ACTUATORS):
+        a = act[k]
+        if a != 0.0:
+            for i in range(42):
+                flat[i] += a * lin[1 + k, i]
+    for i in range(6):
+        g[i] = lu[i, 6]
+    if _settled(g):
+        return 0
+    refresh = False
+    step = np.inf
+    for it in range(max_iter):
+        if it > 0:
+            if refresh:
+                _wrench_jac(geom, act, t, rot, g, lu)
+            else:
+                _wrench_only(geom, act, t, rot, g)
+            if _settled(g):
+                return it if abs(q[0]) >= _COS_HALF_MAX else -1
+        # J(0, a) is exact at the unloaded pose: factorise it for the first step
+        if (it == 0 or refresh) and not _lu6(lu, perm):
+            return -1
+        new_step = _lu_step(lu, perm, g, dx)
+        if not new_step < np.inf:
+            return -1
+        t[0] += dx[0]
+        t[1] += dx[1]
+        t[2] += dx[2]
+        _retract(q, dx[3], dx[4], dx[5])
+        _quat_to_mat(q, rot)
+        if new_step < STEP_TOL:
+            return it + 1 if abs(q[0]) >= _COS_HALF_MAX else -1
+        # the exact Jacobian after the linear step; after that only where the chord
+        # iteration (reusing the last factorisation) stops contracting fast
+        refresh = it == 0 or new_step > _CHORD_RATIO * step
+        step = new_step
+    return -1
+
+
 @njit(cache=True)
 def _spring_force(geom, t, rot, point, out):
     """Force (N) the spring end ``point`` exerts on the skull/food: ``K (p - p0)``."""
@@ -403,14 +758,27 @@ def _spring_force(geom, t, rot, point, out):
 
 
 @njit(cache=True)
-def _solve_set(p, activation, max_iter, food, tmj_l, tmj_r, trans, rotv, status):
+def _case(geom, lin, act, max_iter, reference, t, q, rot, g, jac, perm, dx):
+    """One equilibrium by :func:`_newton`, or by :func:`_newton_reference` if asked."""
+    if reference:
+        return _newton_reference(geom, act, max_iter, t, q, rot, g, jac, dx)
+    return _newton(geom, lin, act, max_iter, t, q, rot, g, jac, perm, dx)
+
+
+@njit(cache=True)
+def _solve_set(p, activation, max_iter, reference, food, tmj_l, tmj_r, trans, rotv, status):
     """All activation rows of one parameter set; outputs are this set's (n, 3) rows."""
     geom = np.empty(_N_GEOM)
     _expand(p, geom)
+    lin3 = np.empty((_N_LIN, 6, 7))
+    _linearise(geom, lin3)
+    lin = lin3.reshape((_N_LIN, 42))
     t, q, rot = np.empty(3), np.empty(4), np.empty(9)
     g, jac, dx = np.empty(6), np.empty((6, 7)), np.empty(6)
+    perm = np.empty(6, dtype=np.int64)
     for j in range(activation.shape[0]):
-        status[j] = _newton(geom, activation[j], max_iter, t, q, rot, g, jac, dx)
+        status[j] = _case(geom, lin, activation[j], max_iter, reference, t, q, rot, g, jac,
+                          perm, dx)
         _spring_force(geom, t, rot, _BITE_POINT, food[j])
         _spring_force(geom, t, rot, _CONDYLE_LEFT, tmj_l[j])
         _spring_force(geom, t, rot, _CONDYLE_RIGHT, tmj_r[j])
@@ -420,19 +788,24 @@ def _solve_set(p, activation, max_iter, food, tmj_l, tmj_r, trans, rotv, status)
 
 
 @njit(parallel=True, cache=True)
-def _solve_kernel(packed, activation, max_iter, food, tmj_l, tmj_r, trans, rotv, status):
+def _solve_kernel(packed, activation, max_iter, reference, food, tmj_l, tmj_r, trans, rotv,
+                  status):
     for s in prange(packed.shape[0]):
-        _solve_set(packed[s], activation, max_iter, food[s], tmj_l[s], tmj_r[s], trans[s],
+        _solve_set(packed[s], activation, max_iter, reference, food[s], tmj_l[s], tmj_r[s], trans[s],
                    rotv[s], status[s])
 
 
 @njit(cache=True)
-def _peaks_set(p, activation, max_iter, dir_axis, dir_sign, peaks):
+def _peaks_set(p, activation, max_iter, reference, dir_axis, dir_sign, peaks):
     """Peaks (3, 5) of one parameter set; returns (failures, first failing row or -1)."""
     geom = np.empty(_N_GEOM)
     _expand(p, geom)
+    lin3 = np.empty((_N_LIN, 6, 7))
+    _linearise(geom, lin3)
+    lin = lin3.reshape((_N_LIN, 42))
     t, q, rot = np.empty(3), np.empty(4), np.empty(9)
     g, jac, dx = np.empty(6), np.empty((6, 7)), np.empty(6)
+    perm = np.empty(6, dtype=np.int64)
     force = np.empty(3)
     points = (_BITE_POINT, _CONDYLE_LEFT, _CONDYLE_RIGHT)  # LOCATIONS order
     for loc in range(3):
@@ -440,7 +813,8 @@ def _peaks_set(p, activation, max_iter, dir_axis, dir_sign, peaks):
             peaks[loc, d] = -np.inf
     failures, first = 0, -1
     for j in range(activation.shape[0]):
-        if _newton(geom, activation[j], max_iter, t, q, rot, g, jac, dx) < 0:
+        if _case(geom, lin, activation[j], max_iter, reference, t, q, rot, g, jac, perm,
+                 dx) < 0:
             failures += 1
             if first < 0:
                 first = j
@@ -455,10 +829,11 @@ def _peaks_set(p, activation, max_iter, dir_axis, dir_sign, peaks):
 
 
 @njit(parallel=True, cache=True)
-def _peaks_kernel(packed, activation, max_iter, dir_axis, dir_sign, peaks, failures, first):
+def _peaks_kernel(packed, activation, max_iter, reference, dir_axis, dir_sign, peaks, failures,
+                  first):
     for s in prange(packed.shape[0]):
-        failures[s], first[s] = _peaks_set(packed[s], activation, max_iter, dir_axis, dir_sign,
-                                           peaks[s])
+        failures[s], first[s] = _peaks_set(packed[s], activation, max_iter, reference, dir_axis,
+                                           dir_sign, peaks[s])
 
 
 @njit(cache=True)
@@ -501,7 +876,7 @@ def _tangent_steps(packed, which, activation, qpos, wrench, out_qpos, out_step):
             continue
         for j in range(3):
             out_qpos[i, j] = qpos[i, j] + dx[j]
-        _rotate_world(q, dx[3], dx[4], dx[5])
+        _retract(q, dx[3], dx[4], dx[5])
         for j in range(4):
             out_qpos[i, 3 + j] = q[j]
 
@@ -611,15 +986,27 @@ def solve_equilibria(
     jawlab.equilibrium.NotSettledError
         Any case did not converge; no numbers are returned then.
     """
+    return _solve(packed, activation, _max_iter, False)
+
+
+def _solve_reference(packed: np.ndarray, activation: np.ndarray,
+                     max_iter: int = MAX_ITER) -> dict[str, np.ndarray]:
+    """:func:`solve_equilibria` by the plain Newton of :func:`_newton_reference` (exact
+    Jacobian at every step), the reference for tests and benchmarks."""
+    return _solve(packed, activation, max_iter, True)
+
+
+def _solve(packed: np.ndarray, activation: np.ndarray, max_iter: int,
+           reference: bool) -> dict[str, np.ndarray]:
     packed = _check_packed(packed)
     activation = _check_activation(activation)
-    max_iter = _check_max_iter(_max_iter)
+    max_iter = _check_max_iter(max_iter)
     m, n = packed.shape[0], activation.shape[0]
     out = {k: np.empty((m, n, 3)) for k in ("food", "tmj_left", "tmj_right", "translation",
                                              "rotation")}
     status = np.empty((m, n), dtype=np.int64)
     if m and n:
-        _solve_kernel(packed, activation, max_iter, out["food"], out["tmj_left"],
+        _solve_kernel(packed, activation, max_iter, reference, out["food"], out["tmj_left"],
                       out["tmj_right"], out["translation"], out["rotation"], status)
     failed = status < 0
     if failed.any():
@@ -665,7 +1052,8 @@ def peak_forces(
     failures = np.zeros(m, dtype=np.int64)
     first = np.full(m, -1, dtype=np.int64)
     if m:
-        _peaks_kernel(packed, activation, max_iter, _DIR_AXIS, _DIR_SIGN, peaks, failures, first)
+        _peaks_kernel(packed, activation, max_iter, False, _DIR_AXIS, _DIR_SIGN, peaks, failures,
+                      first)
     if failures.any():
         s = int(np.argmax(failures > 0))
         raise _not_settled(int(failures.sum()), m * activation.shape[0], (s, int(first[s])),
