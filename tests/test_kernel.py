@@ -220,3 +220,98 @@ def test_degenerate_inputs_raise(random_cases):
         kernel.peak_forces(packed, activation[:0])
     with pytest.raises(ValueError, match="max_iter"):
         kernel.solve_equilibria(packed, activation, _max_iter=0)
+
+
+def test_fast_path_matches_plain_newton(random_cases):
+    """Linear first step + Newton + chord steps against plain Newton from the unloaded
+    pose with the exact Jacobian at every step: the same roots to 1e-8 N."""
+    _, packed, activation = random_cases
+    fast = kernel.solve_equilibria(packed, activation)
+    plain = kernel._solve_reference(packed, activation)
+    for key in FORCES:
+        np.testing.assert_allclose(fast[key], plain[key], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(fast["translation"], plain["translation"], rtol=0, atol=1e-13)
+    np.testing.assert_allclose(fast["rotation"], plain["rotation"], rtol=0, atol=1e-12)
+
+
+def test_fast_jacobian_equals_reference_jacobian(params):
+    """The outer-product Jacobian of the fast path equals the term-by-term one."""
+    rng = np.random.default_rng(5)
+    p = kernel.pack_params(params, "M1")
+    geom = np.empty(kernel._N_GEOM)
+    kernel._expand(p, geom)
+    for _ in range(5):
+        act = rng.uniform(0.0, 1.0, 8) * (rng.uniform(size=8) < 0.7)
+        t = rng.uniform(-2e-3, 2e-3, 3)
+        q = rotvec_to_quat(rng.uniform(-0.2, 0.2, 3)[None])[0]
+        g_ref, jac_ref = kernel._wrench_at(p, act, t, q)
+        rot = np.empty(9)
+        kernel._quat_to_mat(q, rot)
+        g, jac = np.empty(6), np.empty((6, 7))
+        kernel._wrench_jac(geom, act, t, rot, g, jac)
+        g_only = np.empty(6)
+        kernel._wrench_only(geom, act, t, rot, g_only)
+        scale = np.abs(jac_ref).max()
+        np.testing.assert_allclose(jac[:, :6], jac_ref, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(g, g_ref, rtol=0, atol=1e-12 * np.abs(g_ref).max())
+        np.testing.assert_allclose(g_only, g, rtol=0, atol=1e-12 * np.abs(g_ref).max())
+
+
+def test_linear_parts_give_the_unloaded_jacobian(params):
+    """The per-set linear parts weighted by an activation are J and g at the unloaded pose."""
+    p = kernel.pack_params(params, "P3")
+    geom = np.empty(kernel._N_GEOM)
+    kernel._expand(p, geom)
+    lin = np.empty((kernel._N_LIN, 6, 7))
+    kernel._linearise(geom, lin)
+    act = np.array([0.3, 1.0, 0.0, 0.7, 1.0, 0.2, 0.0, 0.9])
+    combined = lin[0] + np.tensordot(act, lin[1:], axes=1)
+    g, jac = kernel._wrench_at(p, act, np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))
+    np.testing.assert_allclose(combined[:, :6], jac, rtol=0, atol=1e-12 * np.abs(jac).max())
+    np.testing.assert_allclose(combined[:, 6], g, rtol=0, atol=1e-12 * np.abs(g).max())
+
+
+def test_same_set_same_bits_in_any_batch(random_cases):
+    """A set's results depend on its own inputs only, whatever else is in the batch."""
+    _, packed, activation = random_cases
+    full = kernel.solve_equilibria(packed, activation)
+    shuffled = kernel.solve_equilibria(np.vstack([packed[7:], packed[:7]]), activation)
+    pair = kernel.solve_equilibria(packed[[5, 5]], activation[::3])
+    for key in full:
+        np.testing.assert_array_equal(shuffled[key][-7:], full[key][:7])
+        np.testing.assert_array_equal(pair[key][0], full[key][5][::3])
+        np.testing.assert_array_equal(pair[key][1], full[key][5][::3])
+    peaks = kernel.peak_forces(packed, activation)
+    np.testing.assert_array_equal(kernel.peak_forces(packed[[2, 9]], activation), peaks[[2, 9]])
+
+
+def test_turned_over_root_is_refused(params):
+    """Newton's root for a mandible turned over (rotated past MAX_ROTATION) is refused.
+
+    Food and TMJs 1e4 times too soft let the muscles rotate the jaw far past the
+    paper's range; plain Newton and the fast path must both refuse such roots (or
+    fail to converge), never return them."""
+    p = kernel.pack_params(params, "M1")[None].copy()
+    p[:, kernel.LAYOUT["tmj.stiffness"]] *= 1e-4
+    p[:, kernel.LAYOUT["food.stiffness"]] *= 1e-4
+    act = activations()
+    geom = np.empty(kernel._N_GEOM)
+    kernel._expand(p[0], geom)
+    lin = np.empty((kernel._N_LIN, 6, 7))
+    kernel._linearise(geom, lin)
+    t, q, rot = np.empty(3), np.empty(4), np.empty(9)
+    g, jac, dx = np.empty(6), np.empty((6, 7)), np.empty(6)
+    perm = np.empty(6, dtype=np.int64)
+    refused = 0
+    for row in act:
+        for reference in (False, True):
+            status = kernel._case(geom, lin.reshape(kernel._N_LIN, 42), row, kernel.MAX_ITER,
+                                  reference, t, q, rot, g, jac, perm, dx)
+            angle = 2 * np.arccos(min(1.0, abs(q[0])))
+            if status >= 0:
+                assert angle <= kernel.MAX_ROTATION
+            elif angle > kernel.MAX_ROTATION:
+                refused += 1
+    assert refused > 0  # the check has teeth: some roots are turned over
+    with pytest.raises(NotSettledError):
+        kernel.solve_equilibria(p, act)
