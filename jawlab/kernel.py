@@ -31,9 +31,32 @@ and ``dM/dt = (dF/dtheta)^T`` because ``A`` is symmetric and ``S_r`` skew.  The
 term ``S_F S_r`` (the force turning with the body) makes the Jacobian
 non-symmetric, as the muscles are follower forces.
 
-Every case starts from the unloaded pose, so its first Newton step is the linear
-solution and each result depends only on its own parameters and activation:
-never on the batch it is in, nor on thread scheduling (bit-identical reruns).
+Algorithm (fast path, :func:`_newton`)
+--------------------------------------
+Every case starts from the unloaded pose.  There every muscle's wrench and
+stiffness are proportional to its activation (its direction and length do not
+depend on it) and the springs are at rest, so the wrench and the exact Jacobian at
+the unloaded pose are ``g0 + sum_k a_k G_k`` and ``J0 + sum_k a_k M_k``: nine parts
+computed once per parameter set (:func:`_linearise`) and weighted by each
+activation row.  The first step, the linear prediction, is therefore the same
+Newton step as before without evaluating the model.  The second is a Newton step
+with the exact Jacobian at the prediction; further steps are chord steps that reuse
+its LU factorisation, evaluating only the wrench, for as long as each shrinks the
+step at least :data:`_CHORD_RATIO`-fold, and take a fresh exact Jacobian where one
+does not.  The rotation is updated by ``q <- normalise(q + (0, dtheta/2) q)``, a
+rotation by ``dtheta`` to first order, which is all Newton's method needs.
+
+The result is exact in the same sense as plain Newton's: the Jacobian only steers
+the iteration, while convergence is still judged on the true net wrench (force
+below :data:`FORCE_TOL` and moment below :data:`MOMENT_TOL`, or a step below
+:data:`STEP_TOL` once the chord iteration contracts at least 20-fold per step), and a
+root rotated past :data:`MAX_ROTATION` is still refused.  The previous algorithm
+(the exact Jacobian at every step, :func:`_newton_reference`, exposed as
+``_solve_reference``) finds the same roots to within about 1e-9 N.
+
+Each case starts from something determined by its own parameter set and
+activation row only, so each result depends only on those: never on the batch it
+is in, nor on thread scheduling (bit-identical reruns).
 
 Packed parameter layout (SI units, left-side landmarks, world frame, unloaded pose)
 -----------------------------------------------------------------------------------
