@@ -29,12 +29,12 @@ from collections.abc import Callable
 import numba
 import numpy as np
 
-from jawlab.solvers import kernel
-from jawlab.model.compiled import CompiledJaw, default_threads
 from jawlab.experiments.designs import oat_design
-from jawlab.solvers.dynamic import solve_dynamic_many
+from jawlab.model.compiled import CompiledJaw, default_threads
 from jawlab.model.params import default_params
 from jawlab.model.patterns import activations
+from jawlab.solvers import kernel
+from jawlab.solvers.dynamic import solve_dynamic_many
 from jawlab.solvers.static import solve_static_many
 
 GLOBAL_SETS = 31_744  # parameter sets of the global sensitivity analysis

@@ -13,9 +13,9 @@ import time
 
 from distributed import LocalCluster
 
-from jawlab.model.compiled import default_threads
-from jawlab.experiments.execute import DaskExecutor, LocalExecutor
 from jawlab.experiments import oat
+from jawlab.experiments.execute import DaskExecutor, LocalExecutor
+from jawlab.model.compiled import default_threads
 from jawlab.model.params import default_params
 
 

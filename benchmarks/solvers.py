@@ -17,9 +17,9 @@ import mujoco
 import numpy as np
 
 from jawlab.model.compiled import CompiledJaw, default_threads
-from jawlab.solvers.dynamic import DynamicOptions, dynamic_model
 from jawlab.model.params import default_params
 from jawlab.model.patterns import activations
+from jawlab.solvers.dynamic import DynamicOptions, dynamic_model
 from jawlab.solvers.registry import solve_many
 from jawlab.solvers.static import residual_model
 

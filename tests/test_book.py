@@ -17,18 +17,17 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from jawlab.book import build as book
 from jawlab import experiments
+from jawlab.book import build as book
+from jawlab.book import tables as report
+from jawlab.cli import main
 from jawlab.experiments import stiffness as stiff
+from jawlab.experiments.execute import LocalExecutor
 from jawlab.model.drawing import jaw_drawing
 from jawlab.model.inputs import paper_groups
-from jawlab.book import plotting
-from jawlab.paper import published
-from jawlab.book import tables as report
-from jawlab.paper import scorecard as rr
-from jawlab.cli import main
-from jawlab.experiments.execute import LocalExecutor
 from jawlab.model.params import default_params, load_params
+from jawlab.paper import published
+from jawlab.paper import scorecard as rr
 
 ROOT = Path(__file__).resolve().parents[1]
 HTML = ROOT / "_build" / "html"
@@ -449,7 +448,7 @@ def test_stiffness_demonstration_only_the_ratio_matters_to_first_order(store):
     assert both < 5.0 < 20.0 < min(food, tmj)
     assert stiff.ratio_difference(demo)["tooth"] < 0.2 * food
     effects = stiff.stiffness_effects(demo)
-    assert set(effects.case) == set(rr.STIFFNESS_CASES) and 1.0 not in set(effects.factor)
+    assert set(effects.case) == set(stiff.STIFFNESS_CASES) and 1.0 not in set(effects.factor)
 
 
 # ------------------------------------------------------------------ the built book

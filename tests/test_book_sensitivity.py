@@ -9,13 +9,13 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
-from jawlab.experiments import global_sensitivity as gsa# noqa: E402
-from jawlab.paper import published# noqa: E402
-from jawlab.book import sensitivity_plots as splots# noqa: E402
-from jawlab.book import sensitivity_tables as sr# noqa: E402
+from jawlab.book import sensitivity_plots as splots  # noqa: E402
+from jawlab.book import sensitivity_tables as sr  # noqa: E402
+from jawlab.experiments import OATResult, oat  # noqa: E402
+from jawlab.experiments import global_sensitivity as gsa  # noqa: E402
 from jawlab.experiments.designs import oat_design  # noqa: E402
 from jawlab.experiments.execute import LocalExecutor  # noqa: E402
-from jawlab.experiments import OATResult, oat  # noqa: E402
+from jawlab.paper import published  # noqa: E402
 
 DASH = sr.NO_BREAK_DASH
 

@@ -5,8 +5,8 @@ import time
 
 import pytest
 
-from jawlab.experiments.execute import DaskExecutor, ExecutionError, LocalExecutor, make_executor
 from jawlab.experiments import oat
+from jawlab.experiments.execute import DaskExecutor, ExecutionError, LocalExecutor, make_executor
 
 pytestmark = pytest.mark.cluster
 REDUCED = ("lateral_pterygoid_origin", "medial_pterygoid_insertion", "tmj_position",

@@ -4,12 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from jawlab.paper import published
 from jawlab.cli import main
-from jawlab.experiments.designs import OAT_PARAMETERS, oat_design
-from jawlab.model.inputs import paper_groups
-from jawlab.paper.compare import compare_table4
-from jawlab.experiments.execute import LocalExecutor
 from jawlab.experiments import (
     contributions,
     oat,
@@ -17,9 +12,14 @@ from jawlab.experiments import (
     sweep,
     table4_from_raw,
 )
+from jawlab.experiments.designs import OAT_PARAMETERS, oat_design
+from jawlab.experiments.execute import LocalExecutor
+from jawlab.experiments.regression import stepwise
+from jawlab.model.inputs import paper_groups
+from jawlab.paper import published
+from jawlab.paper.compare import compare_table4
 from jawlab.solvers.peaks import peak_table
 from jawlab.solvers.registry import solve_teeth
-from jawlab.experiments.regression import stepwise
 
 
 @pytest.fixture(scope="module")

@@ -4,8 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from jawlab.experiments import global_sensitivity as gsa
 from jawlab.cli import main
+from jawlab.experiments import global_sensitivity as gsa
 from jawlab.experiments.execute import DaskExecutor, LocalExecutor
 from jawlab.solvers.peaks import peak_table
 from jawlab.solvers.registry import solve_teeth

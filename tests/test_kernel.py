@@ -6,13 +6,13 @@ import numba
 import numpy as np
 import pytest
 
-from jawlab.solvers import kernel
-from jawlab.solvers.balance import net_wrench
-from jawlab.model.compiled import CompiledJaw, rotvec_to_quat
 from jawlab.errors import NotSettledError
+from jawlab.model.compiled import CompiledJaw, rotvec_to_quat
+from jawlab.model.directions import DIRECTIONS, LOCATIONS, directional
 from jawlab.model.params import DEFAULT_TEETH, MUSCLE_NAMES, ParameterError, default_params
 from jawlab.model.patterns import activations
-from jawlab.model.directions import DIRECTIONS, LOCATIONS, directional
+from jawlab.solvers import kernel
+from jawlab.solvers.balance import net_wrench
 from jawlab.solvers.static import solve_static_many
 
 FORCES = ("food", "tmj_left", "tmj_right")

@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
+from jawlab.model.compiled import CompiledJaw
+from jawlab.model.patterns import ACTUATORS, activations, mirror_pattern
 from jawlab.paper import published
 from jawlab.solvers.balance import net_wrench, spring_forces
-from jawlab.model.compiled import CompiledJaw
 from jawlab.solvers.dynamic import DynamicOptions, solve_dynamic
-from jawlab.solvers.result import NotSettledError
-from jawlab.model.patterns import ACTUATORS, activations, mirror_pattern
 from jawlab.solvers.peaks import peak_table
+from jawlab.solvers.result import NotSettledError
 from jawlab.solvers.static import StaticOptions, solve_static
 
 
@@ -151,8 +151,8 @@ def test_analytic_newton_step_matches_a_finite_difference_step(params, static_al
     residual both undo a small displacement from the root, to second order.  (Treating the
     body-frame moment as a world-frame one would leave an error of about the rotation
     times the step, ~3e-7 here.)"""
-    from jawlab.solvers import kernel
     from jawlab.model.compiled import integrate_free
+    from jawlab.solvers import kernel
     from jawlab.solvers.static import ResidualEvaluator, _fd_steps
 
     jaw = CompiledJaw(params, "P4")
