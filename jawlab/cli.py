@@ -325,7 +325,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from jawlab.book.build import add_notebook_command
 
-    add_notebook_command(sub)
+    add_notebook_command(sub, _solver_names())
     return parser
 
 

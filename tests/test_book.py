@@ -98,7 +98,7 @@ def test_parameter_coercion():
     )
     assert values == {"tooth": "P4", "workers": 2,
                       "overrides": ["tmj.stiffness=5e4", "food.stiffness=2e6"]}
-    book.check_values(values, declared)  # valid
+    book.check_values(values, declared, ("static", "dynamic", "kernel"))  # valid
 
 
 # ------------------------------------------------------------------ Fig. 1 from MuJoCo

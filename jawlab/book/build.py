@@ -196,18 +196,19 @@ def collect_parameters(
     return values
 
 
-def check_values(values: Mapping[str, Any], defaults: Mapping[str, Parameter]) -> None:
-    """Reject, before any kernel starts, values that jawlab itself would reject."""
+def check_values(values: Mapping[str, Any], defaults: Mapping[str, Parameter],
+                 solvers: Sequence[str]) -> None:
+    """Reject, before any kernel starts, values that jawlab itself would reject;
+    ``solvers``: the registered solvers' names (the command line passes them)."""
     from jawlab.model.params import load_params
-    from jawlab.solvers.registry import SOLVERS
 
     def value(name: str) -> Any:
         return values[name] if name in values else defaults[name].default
 
     params = load_params(value("params_file"), value("overrides"))  # ParameterError -> exit 2
     params.tooth(value("tooth"))
-    if value("solver") not in SOLVERS:
-        raise _usage_error(f"-p solver: {value('solver')!r} is not one of {', '.join(SOLVERS)}")
+    if value("solver") not in solvers:
+        raise _usage_error(f"-p solver: {value('solver')!r} is not one of {', '.join(solvers)}")
     workers = value("workers")
     if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool)
                                 or workers < 1):
@@ -510,8 +511,9 @@ def rerun(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, An
 
 
 # ------------------------------------------------------------------ command line
-def add_notebook_command(sub: argparse._SubParsersAction) -> None:
-    """Register ``jawlab notebook`` (called by :func:`jawlab.cli.build_parser`)."""
+def add_notebook_command(sub: argparse._SubParsersAction, solvers: Sequence[str]) -> None:
+    """Register ``jawlab notebook`` (called by :func:`jawlab.cli.build_parser`, which passes
+    the registered solvers' names for the ``solver`` parameter's check)."""
     p = sub.add_parser(
         "notebook",
         help="rerun one of the book's notebooks (or 'all') with other parameters",
@@ -533,7 +535,7 @@ def add_notebook_command(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-html", action="store_true", help="only execute, skip the HTML pages")
     p.add_argument("--list-parameters", action="store_true",
                    help="print the notebook's parameters and defaults, then exit")
-    p.set_defaults(func=cmd_notebook)
+    p.set_defaults(func=cmd_notebook, solvers=tuple(solvers))
 
 
 def cmd_notebook(args: argparse.Namespace) -> None:
@@ -555,7 +557,7 @@ def cmd_notebook(args: argparse.Namespace) -> None:
         return
     known = {k: v for d in declared.values() for k, v in d.items()}
     values = collect_parameters(known, args.pairs, params_file=args.params, sets=args.sets)
-    check_values(values, known)
+    check_values(values, known, args.solvers)
     per_notebook = {n: {k: v for k, v in values.items() if k in declared[n]} for n in names}
     outdir = Path(args.output)
     label = "; ".join(

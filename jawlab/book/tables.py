@@ -31,9 +31,6 @@ from jawlab.model.params import MUSCLE_NAMES, SIDES, JawParams, mirror
 from jawlab.paper.published import published_table1
 from jawlab.paper.readings import peak_pivot, peak_value, tmj_sides  # noqa: F401  (peak_pivot: for the pages)
 
-if TYPE_CHECKING:
-    from jawlab.solvers.result import Equilibria
-
 KGF = 9.80665  # N per kilogram-force (standard gravity)
 
 def kgf_to_newton(kgf: float) -> float:
@@ -197,9 +194,10 @@ def working_over_balancing(peaks: pd.DataFrame, tooth: str, direction: str = "oc
 
 
 # ---------------------------------------------------------------- solver comparison
-def solver_differences(static: Sequence[Equilibria], dynamic: Sequence[Equilibria]) -> pd.DataFrame:
+def solver_differences(static: Sequence, dynamic: Sequence) -> pd.DataFrame:
     """One row per case (tooth x activation pattern): the largest absolute difference (N)
     between the two solvers over the nine force components (food, left and right TMJ),
+    given two sequences of :class:`jawlab.solvers.Equilibria` (results, not a solver),
     and the same per location."""
     frames = []
     for a, b in zip(static, dynamic, strict=True):
@@ -217,7 +215,7 @@ def solver_differences(static: Sequence[Equilibria], dynamic: Sequence[Equilibri
     return pd.concat(frames, ignore_index=True)
 
 
-def largest_force(equilibria: Sequence[Equilibria]) -> float:
+def largest_force(equilibria: Sequence) -> float:
     """The largest force magnitude (N) at the tooth or either TMJ over all cases."""
     return float(max(np.linalg.norm(eq.force(loc), axis=1).max()
                      for eq in equilibria for loc in ("tooth", "tmj_left", "tmj_right")))
@@ -270,34 +268,3 @@ def summarise_m1(table: pd.DataFrame) -> dict[str, float]:
     }
 
 
-def solver_settings() -> pd.DataFrame:
-    """The two solvers' settings, read from their option classes (name, value, meaning)."""
-    from dataclasses import fields
-
-    from jawlab.solvers.dynamic import DynamicOptions
-    from jawlab.solvers.static import StaticOptions
-
-    rows = []
-    for solver, options in (("static", StaticOptions()), ("dynamic", DynamicOptions())):
-        for f in fields(options):
-            rows.append({"solver": solver, "setting": f.name,
-                         "value": float(getattr(options, f.name)),
-                         "meaning": SETTING_MEANINGS.get((solver, f.name), "")})
-    return pd.DataFrame(rows)
-
-
-#: What each solver setting means, with its unit (shown next to the values).
-SETTING_MEANINGS = {
-    ("static", "step_tol"): "converged when the largest Newton step is below this (m, rad)",
-    ("static", "max_iter"): "Newton iterations before giving up",
-    ("static", "fd_step"): "finite-difference step for Jacobians (m, rad)",
-    ("static", "fd_after"): "analytic Newton steps before a case falls back to finite differences",
-    ("dynamic", "ramp_time"): "time over which the activations rise (s)",
-    ("dynamic", "first_check"): "time simulated before the first settling check (s)",
-    ("dynamic", "chunk_time"): "time simulated between later checks (s)",
-    ("dynamic", "max_time"): "unsettled after this simulated time is an error (s)",
-    ("dynamic", "force_tol"): "settled: residual net force below this (N)",
-    ("dynamic", "moment_tol"): "settled: residual moment below this (N m)",
-    ("dynamic", "speed_tol"): "settled: speed below this (m/s)",
-    ("dynamic", "batch"): "cases per MuJoCo rollout call",
-}
