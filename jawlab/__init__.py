@@ -1,5 +1,22 @@
 """jawlab: the executable edition of Sellers & Crompton (2004), a biomechanical
-model of human bite forces and its sensitivity analysis."""
+model of human bite forces and its sensitivity analysis.
+
+The package is in layers whose imports run one way:
+
+* :mod:`jawlab.model` - parameters, patterns, directions, uncertain inputs, the MJCF
+  jaw and its compiled MuJoCo model; imports nothing else of jawlab;
+* :mod:`jawlab.solvers` - static, dynamic and kernel solvers in one registry; imports
+  ``model``;
+* :mod:`jawlab.experiments` - every computation a page or command needs, with its
+  executors and results store; imports ``model`` and ``solvers``;
+* :mod:`jawlab.paper` - published values and the rules comparing ours with them;
+  imports ``model``;
+* :mod:`jawlab.book` - tables, figures, glue and the book's build; imports ``model``
+  and ``paper``, never MuJoCo, numba or dask;
+* :mod:`jawlab.cli` - the command line, over all of them.
+
+:mod:`jawlab.errors` holds the error classes every layer raises.
+"""
 
 import os
 

@@ -46,6 +46,17 @@ def glue_number(name: str, value: Any) -> None:
     glue(name, value, display=False)
 
 
+def glue_value(name: str, value: Any) -> None:
+    """Glue one entry of a chapter's numbers (:mod:`jawlab.book.chapters`): text as text
+    (``{glue:text}`name```), numbers as plain Python numbers."""
+    from myst_nb import glue
+
+    if isinstance(value, str):
+        glue(name, value, display=False)
+    else:
+        glue_number(name, value)
+
+
 def glue_sci(name: str, value: float, digits: int = 2) -> None:
     """Glue a number as text in scientific notation (``1.3 × 10⁻⁴``), for
     ``{glue:text}`name```."""

@@ -36,6 +36,9 @@ PARAMETER_COLOURS = {
     "medial_pterygoid_origin": _PAIRS[4], "medial_pterygoid_insertion": _PAIRS[5],
     "lateral_pterygoid_origin": _PAIRS[6], "lateral_pterygoid_insertion": _PAIRS[7],
     "tmj_position": _PAIRS[8], "tmj_stiffness": _PAIRS[10], "food_stiffness": (0.1, 0.1, 0.1),
+    # Inputs beyond the paper: each muscle's strength (a factor on its Table 1 force).
+    "temporalis_force_scale": _PAIRS[12], "masseter_force_scale": _PAIRS[14],
+    "medial_pterygoid_force_scale": _PAIRS[16], "lateral_pterygoid_force_scale": _PAIRS[18],
 }
 LOCATION_MARKERS = {"tooth": "o", "tmj_left": "^", "tmj_right": "s"}
 DIRECTION_SHORT = {"left": "Left", "occlusion": "Occl.", "protrusion": "Protr.",

@@ -64,6 +64,11 @@ def _groups() -> dict[str, Group]:
     return {g.name: g for g in input_groups()}
 
 
+def oat_levels(name: str) -> tuple:
+    """The one-at-a-time levels of the input group ``name`` (values or landmark offsets)."""
+    return _groups()[name].levels
+
+
 def input_group(name: str) -> str:
     """The Table 4 row a global input belongs to: ``masseter_origin_z`` -> ``masseter_origin``."""
     try:
@@ -347,6 +352,40 @@ def output_summary(indices: pd.DataFrame, k: int = 3) -> pd.DataFrame:
         })
     out = pd.DataFrame(rows)
     return _sort_outputs(out)
+
+
+def strength_effect(paper: pd.DataFrame, with_strength: pd.DataFrame, spread_paper: pd.DataFrame,
+                    spread_strength: pd.DataFrame, k: int = 3) -> pd.DataFrame:
+    """What uncertain muscle strength changes, per output: the ``k`` inputs of largest ST
+    over the paper's inputs and over all of them (muscle strength too), the muscle-strength
+    input of largest ST, its ST and rank, the summed ST of the strength inputs, whether the
+    first input changes, and the coefficient of variation of the peak force without and
+    with muscle strength (``spread_*``: :func:`output_spread` of the two samples)."""
+    strength = {f.name for f in all_factors(input_groups()) if f.kind == "muscle_strength"}
+    rows = []
+    for (loc, d), grp in with_strength.groupby(["location", "direction"], sort=False):
+        grp = grp.sort_values("ST", ascending=False).reset_index(drop=True)
+        base = paper[(paper.location == loc) & (paper.direction == d)].sort_values(
+            "ST", ascending=False)
+        is_strength = grp.parameter.isin(strength)
+        top_s = grp[is_strength].iloc[0]
+        cv0 = spread_paper[(spread_paper.location == loc) & (spread_paper.direction == d)].cv
+        cv1 = spread_strength[(spread_strength.location == loc)
+                              & (spread_strength.direction == d)].cv
+        rows.append({
+            "location": loc, "direction": d, "output": output_label(loc, d),
+            "top_paper": ", ".join(input_label(p) for p in base.parameter.head(k)),
+            "top_all": ", ".join(input_label(p) for p in grp.parameter.head(k)),
+            "first_paper": input_label(base.parameter.iloc[0]),
+            "first_all": input_label(grp.parameter.iloc[0]),
+            "first_changes": bool(base.parameter.iloc[0] != grp.parameter.iloc[0]),
+            "strength_input": input_label(top_s.parameter),
+            "strength_ST": float(top_s.ST),
+            "strength_rank": int(grp.index[grp.parameter == top_s.parameter][0]) + 1,
+            "strength_sum_ST": float(grp[is_strength].ST.sum()),
+            "cv_paper": float(cv0.iloc[0]), "cv_all": float(cv1.iloc[0]),
+        })
+    return _sort_outputs(pd.DataFrame(rows))
 
 
 def _sort_outputs(frame: pd.DataFrame) -> pd.DataFrame:

@@ -1,0 +1,255 @@
+"""The numbers each chapter's prose cites, one function per chapter.
+
+A notebook computes its results through :mod:`jawlab.experiments`, shapes its tables and
+figures, then glues every number the page's text names from one mapping::
+
+    for name, value in chapters.global_numbers(...).items():
+        glue_value(name, value)
+
+Nothing here solves the model: these functions pick, count and word what the results
+and tables already hold, so that a page's prose and its tables cannot disagree.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from jawlab.book import sensitivity_tables as sr
+from jawlab.book.pages import sci_text  # noqa: F401  (used by some chapters' phrases)
+
+
+def global_numbers(*, agreement, check, comparison, envelope, indices, inputs, morris, morris_r,
+                   oat_result, ovg, params, s2, seconds, significant, sobol, sobol_n,
+                   sobol_s2_n, spec, spread, summary, tooth, tooth_outputs, reused_half,
+                   strength, strength_table) -> dict[str, Any]:
+    """Every number and phrase the global chapter's prose cites, by glue name.
+
+    The arguments are the chapter's results (:mod:`jawlab.experiments.global_sensitivity`)
+    and the tables shaped from them (:mod:`jawlab.book.sensitivity_tables`); ``strength``
+    is the Sobol' run with muscle strength among the inputs and ``strength_table`` its
+    :func:`~jawlab.book.sensitivity_tables.strength_effect`.
+    """
+    out: dict[str, Any] = {}
+    out["tooth"] = tooth
+    out["n_inputs"] = spec["num_vars"]
+    out["n_landmark_inputs"] = sum(inputs.unit == "cm")
+    out["morris_r"] = morris_r
+    out["morris_rows"] = len(morris.X)
+    out["sobol_n"] = sobol_n
+    out["sobol_rows"] = len(sobol.X)
+    out["s2_n"] = sobol_s2_n
+    out["s2_rows"] = (sr.design_rows(spec["num_vars"], morris_r=0, sobol_n=(),
+                                          second_order_n=(sobol_s2_n,)))
+    # The N/2 convergence run is the first part of the N-point sequence: solved once.
+    sobol_sizes = (sobol_n,) if reused_half else (sobol_n // 2, sobol_n)
+    rows_all = sr.design_rows(spec["num_vars"], morris_r=morris_r, sobol_n=sobol_sizes,
+                              second_order_n=(sobol_s2_n,)) + len(strength.X)
+    out["oat_equilibria"] = sr.design_size(oat_result.design_table(), params)["equilibria"]
+    out["rows_all"] = rows_all
+    out["equilibria_all"] = rows_all * 256
+    out["seconds_all"] = sum(seconds.values())
+    out["seconds_sobol"] = seconds["sobol"]
+
+    # Morris
+    negligible = sr.negligible_inputs(morris.indices, tooth_outputs)
+    out["n_negligible"] = len(negligible)
+    out["sigma_ratio"] = sr.sigma_over_mu_star(morris.indices, tooth_outputs).median()
+    out["negligible"] = ", ".join(sr.in_sentence(sr.input_label(p)) for p in negligible) or "none"
+    for d in sr.TABLE4_DIRECTIONS:
+        t = sr.top_inputs(morris.indices, "tooth", d, k=1, by="mu_star").iloc[0]
+        out[f"morris_top_{d}"] = sr.in_sentence(t.input)
+        out[f"morris_top_{d}_mu"] = t.mu_star
+
+    # Sobol: the headline outputs
+    for loc, d in sr.HEADLINE:
+        row = summary[(summary.location == loc) & (summary.direction == d)].iloc[0]
+        for i in (1, 2, 3):
+            out[f"{d}_top{i}"] = sr.in_sentence(row[f"top{i}"])
+            out[f"{d}_top{i}_ST"] = row[f"top{i}_ST"]
+        out[f"{d}_interactions"] = row.interactions
+        out[f"{d}_max_conf"] = row.max_ST_conf
+    for loc, d in [("tooth", x) for x in sr.TABLE4_DIRECTIONS]:
+        row = spread[(spread.location == loc) & (spread.direction == d)].iloc[0]
+        out[f"cv_{d}"] = 100 * row.cv
+        out[f"p5_{d}"] = row.p5_N
+        out[f"p95_{d}"] = row.p95_N
+        out[f"best_{d}"] = row.best_N
+    out["cv_tmj_max"] = 100 * spread[spread.location != "tooth"].cv.max()
+    out["cv_tmj_min"] = 100 * spread[spread.location != "tooth"].cv.min()
+    out["cv_tmj_max_output"] = (sr.in_sentence(
+        spread[spread.location != "tooth"].sort_values("cv").iloc[-1].output))
+    mso = sobol.indices.set_index(["location", "direction", "parameter"])
+    out["retr_temporalis_z"] = mso.loc[("tooth", "retraction", "temporalis_origin_z"), "ST"]
+    out["protr_masseter_z"] = mso.loc[("tooth", "protrusion", "masseter_origin_z"), "ST"]
+    out["protr_masseter_z_S1"] = mso.loc[("tooth", "protrusion", "masseter_origin_z"), "S1"]
+    for name in ("tmj_stiffness", "food_stiffness"):
+        out[f"retr_{name}"] = mso.loc[("tooth", "retraction", name), "ST"]
+        out[f"top3_{name}"] = sr.outputs_in_top(sobol.indices, name, 3)
+    out["n_outputs"] = sobol.Y.shape[1]
+    out["n_groups"] = len({sr.input_group(p) for p in spec["names"]})
+    out["n_influential"] = int((sobol.indices.groupby("parameter").ST.max() >= 0.05).sum())
+    stiff = sobol.indices[sobol.indices.parameter.isin(["tmj_stiffness", "food_stiffness"])]
+    pivot = stiff.pivot_table(index=["location", "direction"], columns="parameter", values="ST")
+    gap = (pivot.tmj_stiffness - pivot.food_stiffness).abs()
+    out["stiff_st_gap_tooth"] = gap.loc["tooth"].max()
+    joint_gap = gap.drop(index="tooth", level=0)
+    out["stiff_st_gap_joint"] = joint_gap.max()
+    out["stiff_st_gap_joint_output"] = sr.in_sentence(sr.output_label(*joint_gap.idxmax()))
+    out["stiff_joint_tmj"] = pivot.tmj_stiffness.loc[joint_gap.idxmax()]
+    out["stiff_joint_food"] = pivot.food_stiffness.loc[joint_gap.idxmax()]
+
+    # Interactions
+    out["interactions_min"] = summary.interactions.min()
+    out["interactions_max"] = summary.interactions.max()
+    out["interactions_max_output"] = (sr.in_sentence(
+        summary.sort_values("interactions").iloc[-1].output))
+    inter = indices.sort_values("interaction", ascending=False).iloc[0]
+    out["inter_top"] = inter.interaction
+    out["inter_top_S1"] = inter.S1
+    out["inter_top_ST"] = inter.ST
+    out["inter_top_input"] = sr.in_sentence(inter.input)
+    out["inter_top_output"] = sr.in_sentence(inter.output)
+    out["s2_pairs"] = len(s2)
+    out["s2_significant"] = len(significant)
+    s2_top = s2.sort_values("S2", ascending=False).iloc[0]
+    out["s2_top"] = s2_top.S2
+    out["s2_top_conf"] = s2_top.S2_conf
+    out["s2_top_pair"] = (f"{sr.in_sentence(sr.input_label(s2_top.parameter_1))} with "
+         f"{sr.in_sentence(sr.input_label(s2_top.parameter_2))}")
+    out["s2_top_output"] = sr.in_sentence(sr.output_label(s2_top.location, s2_top.direction))
+    out["s2_conf_median"] = s2.S2_conf.median()
+    out["s2_clause"] = ("so no single pair stands out" if len(significant) == 0
+         else "outlined in Fig. G4")
+
+
+    # Convergence
+    out["conv_holds"] = "holds" if check["holds"] else "does not hold"
+    margin = check["limit"] - check["worst_conf_small"]
+    out["conv_margin_small"] = ("above" if margin < 0 else
+         ("just within" if margin < 0.1 * check["limit"] else "within"))
+    for key in ("n_small", "n_large", "worst_conf", "worst_conf_small", "all_outputs_max_conf",
+                "max_ST_change", "shrink_ratio", "limit"):
+        out[f"conv_{key}"] = check[key]
+    out["conv_worst_output"] = sr.in_sentence(check["worst_output"])
+    out["conv_all_worst"] = sr.in_sentence(check["all_outputs_worst"])
+
+    # One at a time against global
+    pub = agreement.dropna(subset=["rho_published"])
+    out["rho_min"] = agreement.rho_oat.min()
+    out["rho_max"] = agreement.rho_oat.max()
+    out["rho_median"] = agreement.rho_oat.median()
+    out["rho_pub_median"] = pub.rho_published.median()
+    out["rho_pub_max"] = pub.rho_published.max()
+    out["same_top"] = int(agreement.same_top.sum())
+    nofood = sr.ranking_agreement(ovg, exclude=("food_stiffness",)).dropna(subset=["rho_published"])
+    out["rho_pub_nofood_median"] = nofood.rho_published.median()
+    for loc, d in sr.HEADLINE:
+        row = agreement[(agreement.location == loc) & (agreement.direction == d)].iloc[0]
+        out[f"rho_{d}"] = row.rho_oat
+    out["wider_p5_95"] = int((envelope.p5_95_over_oat > 1).sum())
+    out["range_ratio_min"] = envelope.range_over_oat.min()
+    out["range_ratio_max"] = envelope.range_over_oat.max()
+    out["range_ratio_median"] = envelope.range_over_oat.median()
+    out["food_oat_max"] = sr.row_max_percent(comparison, "food_stiffness", "tooth")
+
+    # Muscle strength uncertain too
+    st = strength_table
+    out["n_inputs_all"] = strength.spec["num_vars"]
+    out["n_strength"] = strength.spec["num_vars"] - spec["num_vars"]
+    out["strength_rows"] = len(strength.X)
+    bounds = {tuple(b) for n, b in zip(strength.spec["names"], strength.spec["bounds"], strict=True)
+              if n.endswith("_force_scale")}
+    (lo, hi), = bounds if len(bounds) == 1 else [(float("nan"), float("nan"))]
+    out["strength_lo_pct"] = 100 * (1 - lo)
+    out["strength_hi_pct"] = 100 * (hi - 1)
+    out["strength_first"] = int(st.strength_rank.eq(1).sum())
+    out["strength_top3"] = int((st.strength_rank <= 3).sum())
+    out["first_changes"] = int(st.first_changes.sum())
+    top = st.loc[st.strength_ST.idxmax()]
+    out["strength_max_ST"] = top.strength_ST
+    out["strength_max_input"] = sr.in_sentence(top.strength_input)
+    out["strength_max_output"] = sr.in_sentence(top.output)
+    for loc, d in sr.HEADLINE:
+        row = st[(st.location == loc) & (st.direction == d)].iloc[0]
+        out[f"strength_{d}_first"] = sr.in_sentence(row.first_all)
+        out[f"strength_{d}_sum"] = row.strength_sum_ST
+        out[f"strength_{d}_cv_paper"] = 100 * row.cv_paper
+        out[f"strength_{d}_cv_all"] = 100 * row.cv_all
+    tooth_rows = st[st.location == "tooth"]
+    out["strength_cv_rise_max"] = 100 * float((tooth_rows.cv_all - tooth_rows.cv_paper).max())
+    out["strength_cv_rise_output"] = sr.in_sentence(
+        tooth_rows.loc[(tooth_rows.cv_all - tooth_rows.cv_paper).idxmax()].output)
+    return out
+
+
+def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, tooth
+                        ) -> dict[str, Any]:
+    """Every number and phrase the one-at-a-time chapter's prose cites, by glue name:
+    ``comparison`` is :func:`~jawlab.paper.compare.table4_comparison`, ``summary`` its
+    :func:`~jawlab.paper.compare.table4_summary`, ``size`` the design's
+    :func:`~jawlab.book.sensitivity_tables.design_size`."""
+    out: dict[str, Any] = {}
+    out["tooth"] = tooth
+    out["solver"] = solver
+    out["elapsed_s"] = elapsed
+    for key in ("sets", "varied_sets", "inputs", "landmarks", "stiffnesses", "points_per_landmark",
+                "levels_per_stiffness", "centre_repeats", "patterns", "equilibria",
+                "varied_equilibria"):
+        out[f"size_{key}"] = size[key]
+    stiff = sr.oat_levels("tmj_stiffness")
+    out["level_step"] = stiff[1] / stiff[0]
+    out["level_span"] = stiff[-1] / stiff[0]
+
+    for key, value in summary.items():
+        out[f"s_{key}"] = value
+    where = sr.output_label(summary["worst_location"], summary["worst_direction"])
+    out["s_worst_cell"] = f"{sr.parameter_label(summary['worst_parameter'])}, {sr.in_sentence(where)}"
+    out["s_excluded_dir"] = sr.DIRECTION_NAMES[summary["excluded_direction"]]
+    out["s_excluded_loc"] = sr.in_sentence(sr.LOCATION_NAMES[summary["excluded_location"]])
+    worst = sr.cell(comparison, summary["worst_parameter"], summary["worst_location"],
+                    summary["worst_direction"])
+    out["worst_pub_min"] = worst.published_min_N
+    out["worst_pub_max"] = worst.published_max_N
+    out["worst_min"] = worst.min_N
+    out["worst_max"] = worst.max_N
+
+    # The food-stiffness row against the TMJ-stiffness row (same cells, ours).
+    food = comparison[comparison.parameter == "food_stiffness"].set_index(["location", "direction"])
+    tmj = comparison[comparison.parameter == "tmj_stiffness"].set_index(["location", "direction"])
+    out["food_tooth_max"] = sr.row_max_percent(comparison, "food_stiffness", "tooth")
+    out["tmj_tooth_max"] = sr.row_max_percent(comparison, "tmj_stiffness", "tooth")
+    out["food_tmj_max"] = sr.row_max_percent(comparison, "food_stiffness", "tmj_left")
+    out["food_vs_tmj_tooth"] = (food.percent - tmj.percent).loc["tooth"].abs().max()
+    out["food_vs_tmj_tooth_N"] = (max((food.min_N - tmj.min_N).loc["tooth"].abs().max(),
+                                           (food.max_N - tmj.max_N).loc["tooth"].abs().max()))
+    out["food_vs_tmj_joint"] = (food.percent - tmj.percent).loc["tmj_left"].abs().max()
+    tmj_retr = sr.cell(comparison, "tmj_stiffness", "tooth", "retraction")
+    out["tmj_retr_min"] = tmj_retr.min_N
+    out["tmj_retr_max"] = tmj_retr.max_N
+    out["food_pub_tooth_max"] = (sr.row_max_percent(comparison, "food_stiffness", "tooth",
+                                                         source="published"))
+
+    ratios = sr.stiffness_ratios(params)
+    out["ratio_lo"] = ratios["food_row"][0]
+    out["ratio_hi"] = ratios["food_row"][-1]
+    out["ratios_same"] = ("the same values in the opposite order"
+                          if ratios["food_row"] == ratios["tmj_row"] else "other values")
+    for key, value in sr.flag_agreement(comparison).items():
+        out[f"flags_{key}"] = value
+
+    # The right TMJ (jawlab only) and the robustness ranking at the tooth.
+    right = comparison[(comparison.location == "tmj_right")
+                       & (comparison.parameter != "best_estimate")]
+    top_right = right.loc[right.percent.idxmax()]
+    out["right_max_pct"] = top_right.percent
+    out["right_max_cell"] = (f"{sr.in_sentence(sr.parameter_label(top_right.parameter))}, "
+                             f"{sr.DIRECTION_NAMES[top_right.direction]}")
+    out["right_flags"] = int(right.flag.astype(bool).sum())
+    out["right_flagged"] = sr.cells_text(sr.flagged_cells(comparison, locations=("tmj_right",)))
+    at_tooth = comparison[(comparison.location == "tooth")
+                          & ~comparison.parameter.isin(["best_estimate", "food_stiffness"])]
+    for direction in sr.TABLE4_DIRECTIONS:
+        sub = at_tooth[at_tooth.direction == direction]
+        out[f"tooth_max_{direction}"] = sub.percent.max()
+        out[f"tooth_pub_max_{direction}"] = sub.published_percent.max()
+    return out
