@@ -56,10 +56,6 @@ def factors_for(inputs: str | Sequence[Factor] = "paper",
     return list(inputs)
 
 
-def input_names(factors: Sequence[Factor] | None = None) -> list[str]:
-    return [f.name for f in (factors_for() if factors is None else factors)]
-
-
 def problem(factors: Sequence[Factor] | None = None) -> dict:
     """The SALib problem spec (bounds in sampled units: log10 N/m for a stiffness)."""
     factors = factors_for() if factors is None else list(factors)
@@ -277,11 +273,6 @@ class GlobalResult:
     Y: np.ndarray
     indices: pd.DataFrame
     second_order: pd.DataFrame | None
-
-    def outputs_frame(self) -> pd.DataFrame:
-        cols = [f"{loc}_{d}_N" for loc, d in OUTPUTS]
-        return pd.concat([pd.DataFrame(self.X, columns=self.spec["names"]),
-                          pd.DataFrame(self.Y, columns=cols)], axis=1)
 
 
 def _identity(method: str, spec: dict, factors: Sequence[Factor], n: int, seed: int,
