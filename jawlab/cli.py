@@ -181,6 +181,18 @@ def cmd_contributions(args: argparse.Namespace) -> None:
     _report(f"wrote {out / 'contributions.csv'} and {out / 'contribution_models.csv'}", args)
 
 
+def cmd_stiffness(args: argparse.Namespace) -> None:
+    from jawlab.experiments import stiffness_demo
+
+    params = _params(args)
+    params.tooth(args.tooth)
+    out = _out_dir(args.output)
+    table = stiffness_demo(params, args.tooth, solver=args.solver, executor=_executor(args),
+                           store_root=args.cache)
+    table.to_csv(out / "stiffness.csv", index=False, float_format="%.6f")
+    _report(f"wrote {out / 'stiffness.csv'} ({len(table)} rows)", args)
+
+
 def cmd_sensitivity_oat(args: argparse.Namespace) -> None:
     from jawlab.experiments import oat
     from jawlab.model.inputs import select_groups
@@ -220,6 +232,11 @@ def cmd_sensitivity_global(args: argparse.Namespace) -> None:
                      executor=executor, store_root=args.cache)
     name = f"{args.method}.csv"
     result.indices.to_csv(out / name, index=False, float_format="%.6g")
+    if getattr(args, "convergence", False):
+        conv = gsa.convergence(params, tooth=args.tooth, n=n // 2, seed=args.seed,
+                               inputs=factors, solver=args.solver, executor=executor,
+                               store_root=args.cache, large=result)
+        conv.to_csv(out / "convergence.csv", index=False, float_format="%.6g")
     if result.second_order is not None:
         result.second_order.to_csv(out / "sobol_s2.csv", index=False, float_format="%.6g")
     np.savez_compressed(out / "samples.npz", X=result.X, Y=result.Y,
@@ -257,6 +274,10 @@ def _register_global(sens_sub) -> None:
                            help="base sample size, a power of two (default 1024)")
             p.add_argument("--second-order", action="store_true",
                            help="also second-order indices (sobol_s2.csv)")
+            p.add_argument("--convergence", action="store_true",
+                           help="also the convergence check at N/2 (convergence.csv; its "
+                           "samples are the first half of the N-point sequence, not solved "
+                           "again)")
         p.add_argument("--out", metavar="DIR", required=True,
                        help="output folder (morris.csv or sobol.csv, samples.npz)")
         p.set_defaults(func=cmd_sensitivity_global)
@@ -306,6 +327,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", metavar="DIR", default="results/contributions",
                    help="output folder (default results/contributions)")
     p.set_defaults(func=cmd_contributions)
+
+    p = sub.add_parser("stiffness",
+                       help="the stiffness demonstration: TMJ, food or both stiffnesses scaled "
+                       "by the paper's factors (the discussion's table)")
+    _add_params_options(p)
+    _add_execution_options(p)
+    p.add_argument("--tooth", default="M1", help="bite point (default M1)")
+    p.add_argument("-o", "--output", metavar="DIR", default="results/stiffness",
+                   help="output folder for stiffness.csv (default results/stiffness)")
+    p.set_defaults(func=cmd_stiffness)
 
     sens = sub.add_parser("sensitivity", help="sensitivity analyses (one-at-a-time, global)")
     sens_sub = sens.add_subparsers(dest="method", required=True, metavar="METHOD")

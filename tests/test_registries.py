@@ -237,3 +237,17 @@ def test_convergence_reuses_the_first_half_of_the_sequence(params, tmp_path):
     fresh = gsa.run("sobol", params, n=8, seed=2, inputs=factors, store_root=tmp_path / "b")
     np.testing.assert_array_equal(fresh.Y, large.Y[: len(fresh.X)])
     assert set(conv.n) == {8, 16}
+
+
+def test_stiffness_demonstration_and_convergence_commands(tmp_path, capsys):
+    code, _, err = run(capsys, "stiffness", "--solver", "kernel", "--quiet",
+                       "--cache", str(tmp_path / "c"), "-o", str(tmp_path / "s"))
+    assert code == 0, err
+    table = pd.read_csv(tmp_path / "s" / "stiffness.csv")
+    assert set(table.case) == {"tmj", "food", "both"} and (table.factor == 1.0).any()
+    code, _, err = run(capsys, "sensitivity", "sobol", "--inputs", "tmj_stiffness,food_stiffness",
+                       "--n", "8", "--convergence", "--quiet", "--cache", str(tmp_path / "c"),
+                       "--out", str(tmp_path / "g"))
+    assert code == 0, err
+    conv = pd.read_csv(tmp_path / "g" / "convergence.csv")
+    assert set(conv.n) == {4, 8} and len(conv) == 2 * 15

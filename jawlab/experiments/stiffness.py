@@ -39,7 +39,7 @@ def stiffness_demo(params: JawParams, tooth: str = "M1", *, factors: Sequence[fl
 
     One row per case, factor, location and direction: ``tmj_stiffness``,
     ``food_stiffness`` (N/m), ``force_N`` and ``change_N`` from the unscaled model.
-    Each model is one :func:`jawlab.experiments.cases.sweep` (cached in the results store).
+    Each model is one :func:`jawlab.experiments.sweep.sweep` (cached in the results store).
     """
     factors = tuple(stiffness_factors() if factors is None else factors)
     if 1.0 not in factors:
