@@ -1,6 +1,10 @@
 """Command line: ``jawlab params | export-mjcf | peaks | ...``.
 
-Bad input of any kind exits with status 2 and one line naming the problem.
+The contract, for every command: bad input exits with status 2 and one line naming the
+input; a case that cannot be solved (or work that cannot be completed) exits 1 with one
+line saying why and what to try; an interrupted run (Ctrl-C, SIGTERM) exits 130 with one
+line.  Never a traceback and never a flood of library warnings (``JAWLAB_DEBUG=1`` shows
+both, for developers).  Output folders are created only when something is written.
 """
 
 from __future__ import annotations
@@ -16,10 +20,23 @@ from jawlab import __version__
 from jawlab.errors import ExecutionError, NotSettledError, ParameterError, UsageError
 from jawlab.experiments.execute import SCHEDULER_ENV
 from jawlab.model.params import JawParams, default_params_text, load_params
+from jawlab.outputs import check_out_dir, make_out_dir
+
+DEBUG_ENV = "JAWLAB_DEBUG"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, with its usage errors as one line (not the usage text and a line)."""
+
+    def error(self, message: str):  # noqa: D401 - argparse's signature
+        print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr)
+        raise SystemExit(2)
 
 
 def _add_params_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--params", metavar="FILE", help="TOML parameter file merged onto the defaults")
+    p.add_argument("--params", metavar="FILE",
+                   help="TOML parameter file merged onto the defaults (default: none, the "
+                   "paper's parameters; see `jawlab params`)")
     p.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
         help="override one parameter, VALUE in TOML syntax (repeatable), "
@@ -51,7 +68,7 @@ def _write(text: str, output: str | None) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(text, "utf-8")
     except OSError as exc:
-        raise UsageError(f"{output}: cannot write ({exc.strerror})") from None
+        raise UsageError(f"-o {output}: cannot write ({exc.strerror})") from None
 
 
 def _format_frame(frame, fmt: str) -> str:
@@ -138,13 +155,9 @@ def _executor(args: argparse.Namespace):
         raise UsageError(str(exc)) from None
 
 
-def _out_dir(text: str) -> Path:
-    path = Path(text)
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UsageError(f"{text}: cannot create output folder ({exc.strerror})") from None
-    return path
+def _out_dir(text: str, option: str = "--out") -> Path:
+    """Check an output folder now; :func:`make_out_dir` creates it when writing."""
+    return check_out_dir(text, option)
 
 
 def _report(message: str, args: argparse.Namespace) -> None:
@@ -162,8 +175,9 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     from jawlab.experiments import sweep
 
     params = _params(args)
-    out = _out_dir(args.output)
+    out = _out_dir(args.output, "-o")
     table = sweep(params, solver=args.solver, executor=_executor(args), store_root=args.cache)
+    make_out_dir(out, "-o")
     table.to_csv(out / "sweep.csv", index=False, float_format="%.6f")
     _report(f"wrote {out / 'sweep.csv'} ({len(table)} rows)", args)
 
@@ -173,9 +187,10 @@ def cmd_contributions(args: argparse.Namespace) -> None:
 
     params = _params(args)
     params.tooth(args.tooth)
-    out = _out_dir(args.output)
+    out = _out_dir(args.output, "-o")
     table, models = contributions(params, tooth=args.tooth, solver=args.solver,
                                   executor=_executor(args), store_root=args.cache)
+    make_out_dir(out, "-o")
     table.to_csv(out / "contributions.csv", index=False, float_format="%.6f")
     models.to_csv(out / "contribution_models.csv", index=False, float_format="%.6f")
     _report(f"wrote {out / 'contributions.csv'} and {out / 'contribution_models.csv'}", args)
@@ -186,9 +201,10 @@ def cmd_stiffness(args: argparse.Namespace) -> None:
 
     params = _params(args)
     params.tooth(args.tooth)
-    out = _out_dir(args.output)
+    out = _out_dir(args.output, "-o")
     table = stiffness_demo(params, args.tooth, solver=args.solver, executor=_executor(args),
                            store_root=args.cache)
+    make_out_dir(out, "-o")
     table.to_csv(out / "stiffness.csv", index=False, float_format="%.6f")
     _report(f"wrote {out / 'stiffness.csv'} ({len(table)} rows)", args)
 
@@ -204,7 +220,7 @@ def cmd_sensitivity_oat(args: argparse.Namespace) -> None:
     out = _out_dir(args.out)
     result = oat(params, tooth=args.tooth, solver=args.solver, executor=_executor(args),
                  store_root=args.cache, parameters=groups)
-    path = result.write(out, with_flags(result.table4()))
+    path = result.write(make_out_dir(out), with_flags(result.table4()))
     stats = result.results.stats
     _report(f"wrote {path} and the raw results in {out} "
             f"({len(result.design)} parameter sets x 256 patterns; "
@@ -231,6 +247,7 @@ def cmd_sensitivity_global(args: argparse.Namespace) -> None:
                      second_order=second, inputs=factors, solver=args.solver,
                      executor=executor, store_root=args.cache)
     name = f"{args.method}.csv"
+    make_out_dir(out)
     result.indices.to_csv(out / name, index=False, float_format="%.6g")
     if getattr(args, "convergence", False):
         conv = gsa.convergence(params, tooth=args.tooth, n=n // 2, seed=args.seed,
@@ -250,7 +267,7 @@ def _add_ranges_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ranges", metavar="FILE", default=None,
                    help="TOML file of input ranges merged onto jawlab's (the paper's Table 3, "
                    "its stiffness ranges, and muscle strength 0.7-1.3); same layout as "
-                   "jawlab/data/sensitivity_ranges.toml")
+                   "jawlab/data/sensitivity_ranges.toml (default: none, jawlab's own)")
 
 
 def _register_global(sens_sub) -> None:
@@ -284,7 +301,7 @@ def _register_global(sens_sub) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="jawlab",
         description="Bite and jaw-joint forces of the Sellers & Crompton (2004) jaw model.",
     )
@@ -293,13 +310,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("params", help="print the parameter TOML (defaults, or with overrides)")
     _add_params_options(p)
-    p.add_argument("-o", "--output", metavar="FILE")
+    p.add_argument("-o", "--output", metavar="FILE",
+                   help="write to FILE (default: standard output)")
     p.set_defaults(func=cmd_params)
 
     p = sub.add_parser("export-mjcf", help="write the model as MJCF XML for plain MuJoCo")
     _add_params_options(p)
     p.add_argument("--tooth", default="M1", help="bite point (default M1)")
-    p.add_argument("-o", "--output", metavar="FILE")
+    p.add_argument("-o", "--output", metavar="FILE",
+                   help="write to FILE (default: standard output)")
     p.set_defaults(func=cmd_export_mjcf)
 
     p = sub.add_parser("peaks", help="peak forces over the 256 muscle patterns")
@@ -309,7 +328,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", choices=("table", "csv", "json"), default="table",
                    help="output format (default table)")
     p.add_argument("--threads", type=int, default=None, help="MuJoCo threads (default: all cores)")
-    p.add_argument("-o", "--output", metavar="FILE")
+    p.add_argument("-o", "--output", metavar="FILE",
+                   help="write to FILE (default: standard output)")
     p.set_defaults(func=cmd_peaks)
 
     p = sub.add_parser("sweep", help="peaks at every tooth, tooth and both TMJs (Figs 2-4)")
@@ -360,20 +380,68 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(text: object) -> str:
+    """A message as one line (a library's multi-line message folded)."""
+    return " ".join(str(text).split())
+
+
+def _quiet_libraries() -> None:
+    """Library warnings and log chatter are not the user's business; our own notes are
+    printed, not warned.  ``JAWLAB_DEBUG=1`` leaves them on."""
+    import logging
+    import warnings
+
+    warnings.simplefilter("ignore")
+    for name in ("distributed", "numba", "tornado", "asyncio", "papermill", "traitlets"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
+def _terminate(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    import signal
+
+    debug = bool(os.environ.get(DEBUG_ENV))
+    if not debug:
+        _quiet_libraries()
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or a usage error already reported
+        return int(exc.code or 0)
+    previous = None
+    try:
+        previous = signal.signal(signal.SIGTERM, _terminate)
+    except ValueError:  # not the main thread: leave SIGTERM alone
+        pass
     try:
         args.func(args)
     except (ParameterError, UsageError) as exc:
-        print(f"jawlab: error: {exc}", file=sys.stderr)
+        print(f"jawlab: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except (NotSettledError, ExecutionError) as exc:
-        print(f"jawlab: failed: {exc}", file=sys.stderr)
+        print(f"jawlab: failed: {_one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("jawlab: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `jawlab peaks | head`: the reader has gone
+        try:
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - nothing more is written
+        except OSError:
+            pass
+        return 0
+    except Exception as exc:  # a bug: one line, not a traceback (JAWLAB_DEBUG=1 shows it)
+        if debug:
+            raise
+        print(f"jawlab: internal error: {type(exc).__name__}: {_one_line(exc)} (please report "
+              f"it; rerun with {DEBUG_ENV}=1 for the traceback)", file=sys.stderr)
+        return 1
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     return 0
 
 

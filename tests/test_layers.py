@@ -17,8 +17,9 @@ import pytest
 import jawlab
 
 PACKAGE = Path(jawlab.__file__).parent
-#: What each layer may import of jawlab besides itself.  ``jawlab`` (the version) and
-#: ``jawlab.errors`` (the error classes) are leaves every layer may use.
+#: What each layer may import of jawlab besides itself.  ``jawlab`` (the version),
+#: ``jawlab.errors`` (the error classes) and ``jawlab.outputs`` (output folders) are leaves
+#: every layer may use.
 ALLOWED = {
     "model": set(),
     "solvers": {"model"},
@@ -27,9 +28,10 @@ ALLOWED = {
     "book": {"model", "paper"},
     "cli": {"model", "solvers", "experiments", "paper", "book"},
     "errors": set(),
+    "outputs": set(),
     "data": set(),  # package data (TOML, CSV), read through importlib.resources
 }
-LEAVES = {"jawlab", "jawlab.errors"}
+LEAVES = {"jawlab", "jawlab.errors", "jawlab.outputs"}
 #: The model's modules that load MuJoCo or dm_control; the book may not use them.
 #: (:mod:`jawlab.model.drawing` loads MuJoCo only inside ``jaw_drawing``: the book takes
 #: its result type, a drawing made by the notebook.)

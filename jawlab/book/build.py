@@ -38,7 +38,6 @@ import re
 import shutil
 import subprocess
 import sys
-import tempfile
 import time
 import tokenize
 from collections.abc import Mapping, Sequence
@@ -52,6 +51,7 @@ from jawlab.book.pages import (
     TABLE_DIR,  # the CSVs the notebooks write, next to each executed notebook
 )
 from jawlab.errors import BookError, UsageError
+from jawlab.outputs import check_out_dir, make_out_dir
 
 NOTEBOOK_DIR = "notebooks"
 BOOK_FILES = ("_config.yml", "_toc.yml", "references.bib")
@@ -471,8 +471,10 @@ def rerun(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, An
           outdir: Path, *, html: bool = True, label: str = "") -> Path | None:
     """Execute ``names`` with per-notebook ``values`` into ``outdir`` (in dependency order,
     sharing the results store ``outdir/cache`` or ``$JAWLAB_CACHE``); then (``html``) build
-    their pages into ``outdir/html``.  The committed notebooks and ``_build`` are untouched."""
-    outdir.mkdir(parents=True, exist_ok=True)
+    their pages into ``outdir/html`` (from sources staged in ``outdir/.pages``, kept so that
+    the paths in ``outdir/jupyter-book.log`` exist).  The committed notebooks and ``_build``
+    are untouched."""
+    make_out_dir(outdir, "-o")
     jobs = [(root / NOTEBOOK_DIR / f"{n}.ipynb", outdir / f"{n}.ipynb", values[n]) for n in names]
     for _, dst, _ in jobs:
         if dst.resolve().parent == (root / NOTEBOOK_DIR).resolve():
@@ -482,27 +484,31 @@ def rerun(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, An
     if not html:
         return None
     whole_book = set(names) == set(notebook_names(root))
-    with tempfile.TemporaryDirectory(prefix="jawlab-book-") as tmp:
-        staging = Path(tmp) / "src"
-        _copy_sources(root, staging)
-        _rerun_config(root, staging, label or ", ".join(names), whole_book=whole_book)
-        if not whole_book:
-            # The notebook(s), and the bibliography their citations point to.
-            chapters = [f"{NOTEBOOK_DIR}/{n}" for n in names[1:]] + [REFERENCES_PAGE]
-            (staging / "_toc.yml").write_text(
-                f"format: jb-book\nroot: {NOTEBOOK_DIR}/{names[0]}\nchapters:\n"
-                + "".join(f"  - file: {c}\n" for c in chapters), "utf-8")
-        nb_dir = staging / NOTEBOOK_DIR
-        nb_dir.mkdir(parents=True, exist_ok=True)
-        for _, dst, _ in jobs:
-            shutil.copy2(dst, nb_dir / dst.name)
-        if (outdir / TABLE_DIR).is_dir():
-            shutil.copytree(outdir / TABLE_DIR, nb_dir / TABLE_DIR, dirs_exist_ok=True)
-        built, output = jupyter_book(staging, Path(tmp), strict=False,
-                                     log=outdir / "jupyter-book.log")
-        target = outdir / "html"
-        shutil.rmtree(target, ignore_errors=True)
-        shutil.copytree(built, target)
+    work = outdir / ".pages"
+    shutil.rmtree(work, ignore_errors=True)
+    # The staged sources and the Sphinx build stay in OUTDIR/.pages.
+    staging = work / "src"
+    _copy_sources(root, staging)
+    _rerun_config(root, staging, label or ", ".join(names), whole_book=whole_book)
+    if not whole_book:
+        # The notebook(s), and the bibliography their citations point to.
+        chapters = [f"{NOTEBOOK_DIR}/{n}" for n in names[1:]] + [REFERENCES_PAGE]
+        (staging / "_toc.yml").write_text(
+            f"format: jb-book\nroot: {NOTEBOOK_DIR}/{names[0]}\nchapters:\n"
+            + "".join(f"  - file: {c}\n" for c in chapters), "utf-8")
+    nb_dir = staging / NOTEBOOK_DIR
+    nb_dir.mkdir(parents=True, exist_ok=True)
+    for _, dst, _ in jobs:
+        shutil.copy2(dst, nb_dir / dst.name)
+    if (outdir / TABLE_DIR).is_dir():
+        shutil.copytree(outdir / TABLE_DIR, nb_dir / TABLE_DIR, dirs_exist_ok=True)
+    built, output = jupyter_book(staging, work, strict=False,
+                                 log=outdir / "jupyter-book.log")
+    target = outdir / "html"
+    shutil.rmtree(target, ignore_errors=True)
+    shutil.move(built, target)  # the pages; the sources the log names stay in .pages
+    log = outdir / "jupyter-book.log"
+    log.write_text(log.read_text("utf-8").replace(str(built), str(target)), "utf-8")
     warnings = sum("WARNING" in line for line in output.splitlines())
     if warnings:
         print(f"jawlab: {warnings} warning(s) while building the pages; see "
@@ -527,7 +533,8 @@ def add_notebook_command(sub: argparse._SubParsersAction, solvers: Sequence[str]
                    metavar=("KEY", "VALUE"),
                    help="set a notebook parameter (repeatable; list parameters such as "
                    "overrides take one item per -p)")
-    p.add_argument("--params", metavar="FILE", help="TOML parameter file (sets params_file)")
+    p.add_argument("--params", metavar="FILE",
+                   help="TOML parameter file, sets params_file (default: none)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="one model parameter override, appended to overrides (repeatable)")
     p.add_argument("-o", "--output", default="out", metavar="OUTDIR",
@@ -559,7 +566,7 @@ def cmd_notebook(args: argparse.Namespace) -> None:
     values = collect_parameters(known, args.pairs, params_file=args.params, sets=args.sets)
     check_values(values, known, args.solvers)
     per_notebook = {n: {k: v for k, v in values.items() if k in declared[n]} for n in names}
-    outdir = Path(args.output)
+    outdir = check_out_dir(args.output, "-o")
     label = "; ".join(
         ", ".join(map(str, v)) if isinstance(v, list) else f"{k}={v}" for k, v in values.items()
     ) or "defaults"

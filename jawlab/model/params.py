@@ -196,11 +196,13 @@ def read_params_file(path: str | Path) -> dict[str, Any]:
     try:
         text = path.read_text("utf-8")
     except OSError as exc:
-        raise ParameterError(f"{path}: cannot read ({exc.strerror})") from None
+        raise ParameterError(f"--params {path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise ParameterError(f"--params {path}: not a text file (expected TOML, UTF-8)") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{path}: not valid TOML ({exc})") from None
+        raise ParameterError(f"--params {path}: not valid TOML ({exc})") from None
 
 
 def load_params(
