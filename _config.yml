@@ -22,6 +22,10 @@ parse:
     - deflist
     - dollarmath
     - substitution
+  myst_substitutions:
+    # How a reader gets the source. The build rewrites it (jawlab.book.build) when
+    # repository.url below is set; until the project is published it is this sentence.
+    get_the_code: "The project has no public address yet: take the source from the `source/` folder of the supplement archive, which holds it as committed."
 
 html:
   use_edit_page_button: false
@@ -43,6 +47,8 @@ launch_buttons:
   deepnote_url: ""
 
 repository:
+  # The project's public address: the one setting that turns on the repository button and
+  # the cite page's link (empty until the project is published).
   url: ""
   path_to_book: ""
   branch: main

@@ -23,4 +23,5 @@ parts:
     chapters:
       - file: book/rerun
       - file: book/cite
+      - file: notebooks/provenance
       - file: book/references

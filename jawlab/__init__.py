@@ -25,4 +25,6 @@ import os
 # warns on every headless machine.
 os.environ.setdefault("MUJOCO_GL", "disable")
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
+#: The day this version was released (CITATION.cff says the same; a test checks).
+__release_date__ = "2026-12-12"

@@ -33,6 +33,8 @@ ROOT = Path(__file__).resolve().parents[1]
 HTML = ROOT / "_build" / "html"
 CLI = "import sys; from jawlab.cli import main; sys.exit(main())"
 NOTEBOOKS = sorted(p.stem for p in (ROOT / "notebooks").glob("*.ipynb"))
+#: Pages that report facts in tables only (how the book was built).
+PAGES_WITHOUT_FIGURES = {"provenance"}
 
 
 def glued(nb: nbformat.NotebookNode) -> dict[str, str]:
@@ -239,6 +241,9 @@ def test_build_and_reruns_point_every_kernel_at_one_store(tmp_path, monkeypatch)
                         lambda jobs, workers, **kw: calls.append((jobs, kw)) or {})
     monkeypatch.setattr(book, "jupyter_book", lambda src, out, **kw: (out / "_build" / "html", ""))
     monkeypatch.setattr(book, "check_html", lambda html: [])
+    last = []  # the provenance page: executed alone, after the others, told the facts
+    monkeypatch.setattr(book, "execute_notebook",
+                        lambda src, dst, params, env: last.append((src, env)) or (None, 0.0))
     root = tmp_path / "project"
     for name in (*book.BOOK_FILES, *book.BOOK_DIRS, "notebooks"):
         if (ROOT / name).is_dir():
@@ -253,7 +258,11 @@ def test_build_and_reruns_point_every_kernel_at_one_store(tmp_path, monkeypatch)
     (jobs, kw), = calls
     assert kw["env"] == {book.CACHE_ENV: str((root / "_build" / "cache").resolve())}
     assert not stale.exists(), "a build starts from an empty store"
-    assert {dst.stem for _, dst, _ in jobs} == set(book.notebook_names(root))
+    assert {dst.stem for _, dst, _ in jobs} == set(book.notebook_names(root)) - {"provenance"}
+    (src, env), = last
+    assert src.stem == "provenance" and env[book.provenance.PROVENANCE_ENV].endswith(
+        "provenance.json")
+    assert (root / "_build" / book.archive_name()).is_file()
 
     calls.clear()
     monkeypatch.delenv(book.CACHE_ENV, raising=False)
@@ -477,7 +486,7 @@ def test_built_pages_show_figures_and_link_their_tables(name):
     page = HTML / "notebooks" / f"{name}.html"
     html = page.read_text("utf-8")
     images = re.findall(r'<img[^>]+src="([^"]+)"', html)
-    assert images, f"{name}: no figure"
+    assert images or name in PAGES_WITHOUT_FIGURES, f"{name}: no figure"
     for src in images:
         assert (page.parent / src).resolve().is_file(), src
     downloads = re.findall(r'<a class="reference download[^"]*"[^>]*href="([^"]+\.csv)"', html)

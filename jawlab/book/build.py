@@ -47,19 +47,26 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from jawlab.book import provenance
 from jawlab.book.pages import (
     TABLE_DIR,  # the CSVs the notebooks write, next to each executed notebook
 )
+from jawlab.book.supplement import MODEL_DIR, archive_name, write_supplement
 from jawlab.errors import BookError, UsageError
 from jawlab.outputs import check_out_dir, make_out_dir
 
 NOTEBOOK_DIR = "notebooks"
-BOOK_FILES = ("_config.yml", "_toc.yml", "references.bib")
+BOOK_FILES = ("_config.yml", "_toc.yml", "references.bib", "CITATION.cff")
 BOOK_DIRS = ("book", "_static")
 REFERENCES_PAGE = "book/references"  # the page holding the bibliography
 #: Every notebook's parameters cell defines at least these (papermill's ``parameters`` tag).
 COMMON_PARAMETERS = ("params_file", "overrides", "tooth", "solver", "workers", "scheduler")
 CELL_TIMEOUT = 900  # s, per notebook cell
+#: The page reporting how the book was built: it runs last, once the others' times are known.
+PROVENANCE_PAGE = "provenance"
+#: Written in the book's sources where the supplement archive is linked; the staged copies
+#: name the archive of this version (jawlab.book.supplement.archive_name).
+SUPPLEMENT_MARKER = "jawlab-VERSION-supplement.zip"
 CACHE_DIR = "cache"  # the results store of a build (_build/cache) or of a rerun (OUTDIR/cache)
 CACHE_ENV = "JAWLAB_CACHE"  # read by jawlab.experiments.store.default_root in every kernel
 #: Notebooks that summarise results other chapters compute: each starts only once the
@@ -345,6 +352,38 @@ def _copy_sources(root: Path, staging: Path) -> None:
         shutil.copy2(root / name, staging / name)
     for name in BOOK_DIRS:
         shutil.copytree(root / name, staging / name, dirs_exist_ok=True)
+    _stage_repository(root, staging)
+
+
+def _stage_repository(root: Path, staging: Path) -> None:
+    """With a public address set (``repository.url`` in ``_config.yml``), the staged
+    configuration shows the repository button; without one, none."""
+    import yaml
+
+    from jawlab.book.provenance import repository_url
+
+    url = repository_url(root)
+    if not url:
+        return
+    config = yaml.safe_load((staging / "_config.yml").read_text("utf-8"))
+    config.setdefault("html", {})["use_repository_button"] = True
+    theme = config.setdefault("sphinx", {}).setdefault("config", {}).setdefault(
+        "html_theme_options", {})
+    theme["use_repository_button"] = True
+    theme["repository_url"] = url
+    config.setdefault("parse", {}).setdefault("myst_substitutions", {})["get_the_code"] = (
+        f"The project's public repository is <{url}>; the supplement archive holds the same "
+        "source as committed.")
+    (staging / "_config.yml").write_text(yaml.safe_dump(config, sort_keys=False), "utf-8")
+
+
+def _stage_supplement(staging: Path, archive: Path) -> None:
+    """Put the archive where the staged pages link it, under its versioned name."""
+    shutil.copy2(archive, staging / "book" / archive.name)
+    for page in (staging / "book").glob("*.md"):
+        text = page.read_text("utf-8")
+        if SUPPLEMENT_MARKER in text:
+            page.write_text(text.replace(SUPPLEMENT_MARKER, archive.name), "utf-8")
 
 
 def jupyter_book(src: Path, path_output: Path, *, strict: bool, log: Path | None = None
@@ -426,21 +465,43 @@ def build(root: Path, *, workers: int | None = None, execute: bool = True,
 
 def _build_locked(root: Path, *, workers: int | None, execute: bool, keep_cache: bool) -> Path:
     t0 = time.perf_counter()
+    started = provenance.now()
     build_dir = root / "_build"
     staging = build_dir / "executed"
+    facts_path = build_dir / "provenance.json"
     names = notebook_names(root)
+    chapters = [n for n in names if n != PROVENANCE_PAGE]
     if execute:
         shutil.rmtree(staging, ignore_errors=True)
         if not keep_cache:
             shutil.rmtree(build_cache(root), ignore_errors=True)
     _copy_sources(root, staging)
     if execute:
+        env = {CACHE_ENV: str(build_cache(root).resolve())}
         jobs = [(root / NOTEBOOK_DIR / f"{n}.ipynb", staging / NOTEBOOK_DIR / f"{n}.ipynb", {})
-                for n in names]
-        execute_all(jobs, workers or default_workers(len(jobs)),
-                    env={CACHE_ENV: str(build_cache(root).resolve())}, report=_print_timing)
-        print(f"jawlab.book: executed {len(jobs)} notebooks into {staging.relative_to(root)}/ "
+                for n in chapters]
+        seconds = execute_all(jobs, workers or default_workers(len(jobs)), env=env,
+                              report=_print_timing)
+        # The results are complete: record how they were made, then the page that says so.
+        facts = provenance.collect(root, build_start=started, build_end=provenance.now(),
+                                   chapters_seconds=seconds)
+        provenance.write(facts_path, facts)
+        if PROVENANCE_PAGE in names:
+            src = root / NOTEBOOK_DIR / f"{PROVENANCE_PAGE}.ipynb"
+            error, took = execute_notebook(
+                src, staging / NOTEBOOK_DIR / src.name, {},
+                {**env, provenance.PROVENANCE_ENV: str(facts_path.resolve())})
+            _print_timing(PROVENANCE_PAGE, took, error)
+            if error:
+                raise BookError(error)
+        print(f"jawlab.book: executed {len(names)} notebooks into {staging.relative_to(root)}/ "
               f"in {time.perf_counter() - t0:.0f} s", flush=True)
+    if not facts_path.is_file():
+        raise BookError(f"{facts_path} is missing: build once without --no-execute")
+    archive = write_supplement(root, staging, facts_path, build_dir / archive_name())
+    _stage_supplement(staging, archive)
+    print(f"jawlab.book: wrote {archive.relative_to(root)} "
+          f"({archive.stat().st_size / 1e6:.1f} MB)", flush=True)
     t1 = time.perf_counter()
     for stale in ("html", ".doctrees", "jupyter_execute"):
         shutil.rmtree(build_dir / stale, ignore_errors=True)
@@ -480,7 +541,8 @@ def rerun(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, An
         if dst.resolve().parent == (root / NOTEBOOK_DIR).resolve():
             raise _usage_error(f"-o {outdir}: would overwrite the committed notebooks")
     cache = os.environ.get(CACHE_ENV) or str((outdir / CACHE_DIR).resolve())
-    execute_all(jobs, default_workers(len(jobs)), env={CACHE_ENV: cache})
+    started = provenance.now()
+    seconds = execute_all(jobs, default_workers(len(jobs)), env={CACHE_ENV: cache})
     if not html:
         return None
     whole_book = set(names) == set(notebook_names(root))
@@ -500,8 +562,14 @@ def rerun(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, An
     nb_dir.mkdir(parents=True, exist_ok=True)
     for _, dst, _ in jobs:
         shutil.copy2(dst, nb_dir / dst.name)
-    if (outdir / TABLE_DIR).is_dir():
-        shutil.copytree(outdir / TABLE_DIR, nb_dir / TABLE_DIR, dirs_exist_ok=True)
+    for folder in (TABLE_DIR, MODEL_DIR):  # what the pages offer for download
+        if (outdir / folder).is_dir():
+            shutil.copytree(outdir / folder, nb_dir / folder, dirs_exist_ok=True)
+    if whole_book:  # the whole book rerun: its own supplement archive, linked as in a build
+        facts_path = provenance.write(outdir / "provenance.json", provenance.collect(
+            root, build_start=started, build_end=provenance.now(), chapters_seconds=seconds))
+        _stage_supplement(staging, write_supplement(root, staging, facts_path,
+                                                    outdir / archive_name()))
     built, output = jupyter_book(staging, work, strict=False,
                                  log=outdir / "jupyter-book.log")
     target = outdir / "html"

@@ -79,24 +79,56 @@ def table_path(csv: str) -> Path:
     return Path(TABLE_DIR) / csv
 
 
-def write_table(frame, csv: str) -> None:
-    """Write ``frame`` (full precision) to ``tables/<csv>`` next to the notebook."""
+#: Typographic characters the pages use that a CSV reader should never meet: the true
+#: minus sign and the word joiner are written as "-" and nothing.
+_CSV_PLAIN = str.maketrans({"\u2212": "-", "\u2060": ""})
+#: Each table's columns, documented next to it (collected into the supplement's
+#: ``tables/columns.csv``).
+COLUMNS_SUFFIX = ".columns.json"
+
+
+def tidy_for_csv(frame):
+    """``frame`` as a downloadable table: text columns with typographic minus signs and
+    word joiners replaced by plain characters (numbers stay numbers, at full precision)."""
+    from pandas.api.types import is_bool_dtype, is_numeric_dtype
+
+    out = frame.copy()
+    for column in out.columns:
+        if not (is_numeric_dtype(out[column]) or is_bool_dtype(out[column])):
+            out[column] = out[column].map(
+                lambda v: v.translate(_CSV_PLAIN) if isinstance(v, str) else v)
+    return out
+
+
+def write_table(frame, csv: str, labels: Mapping[str, str] | None = None) -> None:
+    """Write ``frame`` (full precision, plain characters) to ``tables/<csv>`` next to the
+    notebook, and its columns' documentation (the page's header for each, where it has
+    one) to ``tables/<csv>.columns.json``."""
+    import json
+
     path = table_path(csv)
     path.parent.mkdir(parents=True, exist_ok=True)
-    frame.to_csv(path, index=False)
+    tidy = tidy_for_csv(frame)
+    tidy.to_csv(path, index=False)
+    labels = dict(labels or {})
+    doc = [{"column": str(c), "dtype": str(tidy[c].dtype),
+            "label": str(labels.get(c, "")).translate(_CSV_PLAIN)} for c in tidy.columns]
+    path.with_name(path.name + COLUMNS_SUFFIX).write_text(json.dumps(doc, indent=1), "utf-8")
 
 
 def glue_table(name: str, frame, csv: str, formats: Mapping[str, Any] | None = None,
-               labels: Mapping[str, str] | None = None) -> None:
+               labels: Mapping[str, str] | None = None, tidy=None) -> None:
     """Write ``frame`` to ``tables/<csv>`` and glue it as a formatted HTML table.
 
     ``formats``: column -> format spec (e.g. ``"{:.1f}"``) or function; ``labels``: column -> header
-    shown on the page (the CSV keeps the machine-friendly names).
+    shown on the page (the CSV keeps the machine-friendly names).  ``tidy``: the data to
+    download instead of ``frame``, where the page shows a display layout of it (text
+    ranges, names on the first of several rows).
     """
     from myst_nb import glue
     from pandas.api.types import is_numeric_dtype
 
-    write_table(frame, csv)
+    write_table(frame if tidy is None else tidy, csv, labels)
     labels = dict(labels or {})
     shown = frame.rename(columns=labels)
     fmt = {labels.get(k, k): v for k, v in (formats or {}).items()}

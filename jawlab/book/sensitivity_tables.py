@@ -252,6 +252,16 @@ def table4_display(comparison: pd.DataFrame, location: str) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def table4_tidy(comparison: pd.DataFrame, location: str) -> pd.DataFrame:
+    """The data of :func:`table4_display` at ``location``, one row per input and direction,
+    numbers as numbers (N, %): what its CSV download holds."""
+    sub = comparison[comparison.location == location]
+    cols = ["parameter", "direction", "published_min_N", "published_max_N",
+            "published_percent", "min_N", "max_N", "percent", "diff_min_N", "diff_max_N"]
+    return sub[cols].rename(columns={"percent": "jawlab_percent", "min_N": "jawlab_min_N",
+                                     "max_N": "jawlab_max_N"}).reset_index(drop=True)
+
+
 def difference_matrix(comparison: pd.DataFrame, value: str = "worst_abs_diff_N") -> pd.DataFrame:
     """Published cells as a matrix for a heat map: a row per Table 4 parameter (paper's
     order, best estimate first), a column per (location, direction)."""

@@ -215,3 +215,21 @@ def _add_skull_geometry(world: mjcf.Element, params: JawParams) -> None:
 def export_xml(params: JawParams, tooth: str) -> str:
     """Self-contained MJCF text that plain ``mujoco.MjModel.from_xml_string`` loads."""
     return build_mjcf(params, tooth).to_xml_string(precision=17)
+
+
+def write_model_files(params: JawParams, folder) -> list:
+    """The model as files a reader can take away: ``jaw-<tooth>.xml`` (self-contained MJCF,
+    the food at that tooth; plain ``mujoco.MjModel.from_xml_path`` loads it) for every
+    tooth, and ``params.toml``, the parameter set they were built from."""
+    from pathlib import Path
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for tooth in params.teeth:
+        path = folder / f"jaw-{tooth}.xml"
+        path.write_text(export_xml(params, tooth), "utf-8")
+        written.append(path)
+    path = folder / "params.toml"
+    path.write_text(params.to_toml(), "utf-8")
+    return [*written, path]
