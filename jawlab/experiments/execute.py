@@ -5,11 +5,16 @@ of parameter sets, each tens of milliseconds or more of work); results come back
 to the calling process, which stores them, so workers need no shared disk.
 
 * :class:`LocalExecutor` - worker processes on this machine (default: one per
-  core).  If a worker dies, the pool is rebuilt and its unfinished tasks rerun.
+  core).  If a worker dies, the pool is rebuilt and its unfinished tasks rerun; if
+  the calling process dies (even by SIGKILL), its workers exit within a second or
+  so (:func:`_die_with_parent`).
 * :class:`DaskExecutor` - the same tasks on a dask.distributed cluster, e.g. one
   started with ``dask scheduler`` / ``dask worker`` or by ``dask-jobqueue`` on
   SLURM.  Tasks from a lost worker are rescheduled by dask; a task that raises is
-  retried ``retries`` times.
+  retried ``retries`` times.  An address with a scheme dask does not know is bad
+  input (:class:`ValueError`, before connecting); a refused connection fails at once;
+  a cluster with no workers fails after ``worker_wait`` seconds
+  (``--worker-wait`` / ``$JAWLAB_WORKER_WAIT``, default 60).
 
 Pick one with :func:`make_executor` (``--workers`` / ``--scheduler`` /
 ``$JAWLAB_SCHEDULER``).
@@ -17,9 +22,14 @@ Pick one with :func:`make_executor` (``--workers`` / ``--scheduler`` /
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 import os
+import signal
+import socket
 import sys
+import threading
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -31,6 +41,10 @@ from jawlab.model.compiled import default_threads
 
 OnResult = Callable[[int, Any], None]
 SCHEDULER_ENV = "JAWLAB_SCHEDULER"
+WORKER_WAIT_ENV = "JAWLAB_WORKER_WAIT"
+DEFAULT_WORKER_WAIT = 60.0
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+_WATCH_INTERVAL = 0.5  # seconds between a worker's checks that its parent is alive
 
 
 from jawlab.errors import ExecutionError  # noqa: E402  (re-exported)
@@ -60,6 +74,63 @@ def _mp_context():
             ctx.set_forkserver_preload(["jawlab.experiments.cases", "jawlab.experiments.global_sensitivity"])
             return ctx
     return multiprocessing.get_context("fork")
+
+
+def _pid_exists(pid: int) -> bool:
+    """Whether ``pid`` is a running process (a zombie, killed but not yet reaped, is not)."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            stat = fh.read()
+    except FileNotFoundError:
+        return False
+    except OSError:
+        pass  # no /proc: ask the kernel
+    else:
+        return stat.rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # e.g. EPERM: it exists
+        return True
+    return True
+
+
+def _die_with_parent(driver: int, method: str) -> None:
+    """Worker initializer: end this worker when the process that started the pool dies.
+
+    A worker blocked on its task queue would otherwise outlive a driver killed by
+    SIGKILL (no cleanup runs there), re-parented and idle forever.  On Linux the kernel
+    sends SIGKILL when the parent exits (``PR_SET_PDEATHSIG``); elsewhere, and as a
+    fallback, a daemon thread polls ``os.getppid()`` (a dead parent's children are
+    re-parented at once, before it is reaped) and whether ``driver`` still exists.
+
+    With fork the parent is ``driver``.  With forkserver it is the fork server, which
+    outlives ``driver`` as long as any of its workers does (each holds the write end of
+    its "alive" pipe): here the watch on ``driver`` ends the workers, and then the fork
+    server sees EOF and exits, so the whole chain goes.
+    """
+    try:
+        if sys.platform.startswith("linux"):
+            try:
+                libc = ctypes.CDLL(None, use_errno=True)
+                libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+            except (OSError, AttributeError):
+                pass
+        # Read after prctl: a parent that died before it took effect shows as re-parenting.
+        parent = os.getppid()
+        if (method == "fork" and parent != driver) or not _pid_exists(driver):
+            os._exit(1)
+
+        def watch() -> None:
+            while True:
+                time.sleep(_WATCH_INTERVAL)
+                if os.getppid() != parent or not _pid_exists(driver):
+                    os._exit(1)
+
+        threading.Thread(target=watch, name="jawlab-parent-watch", daemon=True).start()
+    except Exception:  # never break the pool over this
+        pass
 
 
 class LocalExecutor:
@@ -95,8 +166,10 @@ class LocalExecutor:
                         ) from None
 
     def _run_pool(self, fn, pending: dict, on_result: OnResult, bar) -> None:
-        with ProcessPoolExecutor(max_workers=min(self.workers, len(pending)),
-                                 mp_context=_mp_context()) as pool:
+        ctx = _mp_context()
+        with ProcessPoolExecutor(max_workers=min(self.workers, len(pending)), mp_context=ctx,
+                                 initializer=_die_with_parent,
+                                 initargs=(os.getpid(), ctx.get_start_method())) as pool:
             futures = {pool.submit(fn, task): i for i, task in pending.items()}
             while futures:
                 done, _ = wait(futures, return_when=FIRST_COMPLETED)
@@ -109,42 +182,159 @@ class LocalExecutor:
 
 
 class DaskExecutor:
-    """The same tasks on a running dask.distributed scheduler at ``address``."""
+    """The same tasks on a running dask.distributed scheduler at ``address``.
+
+    ``address`` is checked at once (an unknown scheme is a :class:`ValueError`).
+    ``timeout`` bounds connecting to a scheduler that does not answer; one that refuses
+    the connection fails at once.  If the cluster has no workers for ``worker_wait``
+    seconds (at the start or after losing them all) the run fails, rather than waiting
+    forever.
+    """
 
     def __init__(self, address: str, *, quiet: bool = False, retries: int = 3,
-                 timeout: float = 20.0):
+                 timeout: float = 20.0, worker_wait: float = DEFAULT_WORKER_WAIT):
         self.address = address
+        self.scheme, self.location = _check_address(address)
         self.quiet = quiet
         self.retries = retries
         self.timeout = timeout
+        if not worker_wait > 0:
+            raise ValueError(f"--worker-wait: give a positive number of seconds, got {worker_wait}")
+        self.worker_wait = float(worker_wait)
 
     def describe(self) -> str:
         return f"dask cluster at {self.address}"
 
     def run(self, fn: Callable, tasks: Sequence, on_result: OnResult, desc: str = "") -> None:
-        from distributed import Client, as_completed
+        from distributed import Client
 
+        self._probe()
         try:
             client = Client(self.address, timeout=self.timeout, set_as_default=False)
         except (OSError, TimeoutError) as exc:
             raise ExecutionError(f"cannot reach the dask scheduler at {self.address}: {exc}") from None
         try:
             futures = client.map(fn, list(tasks), pure=False, retries=self.retries)
-            index = {f.key: i for i, f in enumerate(futures)}
             with _progress(len(futures), desc, self.quiet) as bar:
-                for fut, result in as_completed(futures, with_results=True, loop=client.loop):
-                    on_result(index[fut.key], result)
-                    bar.update()
+                self._collect(client, futures, on_result, bar)
         finally:
             client.close()
 
+    def _collect(self, client, futures: list, on_result: OnResult, bar) -> None:
+        """Hand each result to ``on_result`` as it arrives; fail if the cluster has had no
+        workers for ``worker_wait`` seconds."""
+        from distributed import as_completed
+
+        index = {f.key: i for i, f in enumerate(futures)}
+        results = as_completed(futures, with_results=True, loop=client.loop)
+        poll = min(1.0, self.worker_wait / 4)
+        seen = checked = time.monotonic()  # when the cluster last showed it had workers
+        while not results.is_empty():
+            if results.has_ready():
+                for fut, result in results.next_batch(block=False):  # a failed task raises
+                    on_result(index[fut.key], result)
+                    bar.update()
+                seen = time.monotonic()
+                continue
+            time.sleep(0.02)
+            now = time.monotonic()
+            if now - checked < poll:
+                continue
+            checked = now
+            try:
+                if client.nthreads():
+                    seen = now
+                    continue
+            except OSError as exc:
+                raise ExecutionError(
+                    f"lost the connection to the dask scheduler at {self.address}: {exc}"
+                ) from None
+            if now - seen >= self.worker_wait:
+                left = results.count()
+                raise ExecutionError(
+                    f"the dask scheduler at {self.address} has no workers (waited "
+                    f"{self.worker_wait:g} s; {left} chunk{'s' if left != 1 else ''} "
+                    f"unfinished); start some "
+                    f"with 'dask worker {self.address}', or wait longer with --worker-wait / "
+                    f"${WORKER_WAIT_ENV}")
+
+    def _probe(self) -> None:
+        """Fail at once if nothing listens at a TCP-based address (dask itself would retry
+        a refused connection until ``timeout``)."""
+        if self.scheme not in ("tcp", "tls", "ws", "wss"):
+            return
+        from distributed.comm.addressing import parse_host_port
+
+        try:
+            host, port = parse_host_port(self.location.split("/", 1)[0])
+        except ValueError:
+            return  # no port given: let dask apply its defaults
+        hint = ("is 'dask scheduler' running there? check the address and port, or drop "
+                "--scheduler (and $JAWLAB_SCHEDULER) to run on local processes")
+        try:
+            with socket.create_connection((host, port), timeout=min(self.timeout, 5.0)):
+                pass
+        except ConnectionRefusedError:
+            raise ExecutionError(
+                f"the dask scheduler at {self.address} refused the connection; {hint}") from None
+        except socket.gaierror as exc:
+            raise ExecutionError(
+                f"cannot resolve the dask scheduler's host {host!r} ({exc.strerror}); "
+                "check the address") from None
+        except TimeoutError:
+            pass  # slow or filtered: dask retries until its own timeout
+        except OSError as exc:
+            raise ExecutionError(
+                f"cannot reach the dask scheduler at {self.address} ({exc.strerror}); {hint}"
+            ) from None
+
+
+def _check_address(address: str) -> tuple[str, str]:
+    """(scheme, location) of a scheduler address; :class:`ValueError` if dask cannot use it."""
+    from distributed.comm.addressing import parse_address
+    from distributed.comm.registry import backends, get_backend
+
+    try:
+        scheme, location = parse_address(address)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"--scheduler {address}: not a dask address ({exc})") from None
+    try:
+        get_backend(scheme)
+    except ValueError:
+        raise ValueError(
+            f"--scheduler {address}: unknown scheme {scheme!r} (dask knows "
+            f"{', '.join(sorted(backends))}), e.g. tcp://10.0.0.5:8786") from None
+    if not location:
+        raise ValueError(f"--scheduler {address}: no host given, e.g. tcp://10.0.0.5:8786")
+    return scheme, location
+
+
+def worker_wait_default() -> float:
+    """``$JAWLAB_WORKER_WAIT`` seconds if set, else 60."""
+    text = os.environ.get(WORKER_WAIT_ENV, "").strip()
+    if not text:
+        return DEFAULT_WORKER_WAIT
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0:
+        raise ValueError(f"${WORKER_WAIT_ENV}: give a positive number of seconds, got {text!r}")
+    return value
+
 
 def make_executor(workers: int | None = None, scheduler: str | None = None, *,
-                  quiet: bool = False) -> LocalExecutor | DaskExecutor:
-    """``scheduler`` (or ``$JAWLAB_SCHEDULER``) selects a dask cluster; else local processes."""
+                  quiet: bool = False, worker_wait: float | None = None,
+                  ) -> LocalExecutor | DaskExecutor:
+    """``scheduler`` (or ``$JAWLAB_SCHEDULER``) selects a dask cluster; else local processes.
+
+    ``worker_wait`` (default ``$JAWLAB_WORKER_WAIT``, else 60 s): how long a cluster may
+    have no workers before the run fails.  Bad input raises :class:`ValueError`.
+    """
     scheduler = scheduler or os.environ.get(SCHEDULER_ENV) or None
     if scheduler:
         if workers is not None:
             raise ValueError("give --workers or --scheduler, not both")
-        return DaskExecutor(scheduler, quiet=quiet)
+        wait_s = worker_wait_default() if worker_wait is None else worker_wait
+        return DaskExecutor(scheduler, quiet=quiet, worker_wait=wait_s)
     return LocalExecutor(workers, quiet=quiet)
