@@ -118,6 +118,9 @@ def _add_execution_options(p: argparse.ArgumentParser, *, solver: str | None = N
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on a dask.distributed cluster, e.g. tcp://10.0.0.5:8786 "
                    "(default: $JAWLAB_SCHEDULER, else local processes)")
+    p.add_argument("--worker-wait", metavar="SECONDS", type=float, default=None,
+                   help="with --scheduler: fail if the cluster has no workers for this long "
+                   "(default: $JAWLAB_WORKER_WAIT, else 60)")
     p.add_argument("--cache", metavar="DIR", default=None,
                    help="results store (default: $JAWLAB_CACHE or .jawlab-cache)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
@@ -133,7 +136,8 @@ def _executor(args: argparse.Namespace):
         # The compiled kernel is parallel over all cores already: one process by default.
         return LocalExecutor(1, quiet=args.quiet)
     try:
-        return make_executor(args.workers, args.scheduler, quiet=args.quiet)
+        return make_executor(args.workers, args.scheduler, quiet=args.quiet,
+                             worker_wait=getattr(args, "worker_wait", None))
     except ValueError as exc:
         raise UsageError(str(exc)) from None
 
