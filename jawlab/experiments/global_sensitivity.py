@@ -23,6 +23,7 @@ return zero indices), rows keep their order, and Sobol' N must be a power of two
 from __future__ import annotations
 
 import copy
+import io
 import json
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -31,7 +32,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from jawlab.experiments.store import RunStore, _atomic_write, default_root
+from jawlab.experiments.store import RunStore, default_root
 from jawlab.model.directions import DIRECTIONS, LOCATIONS
 from jawlab.model.inputs import Factor, select_factors
 from jawlab.model.params import CM, JawParams, validate
@@ -321,17 +322,18 @@ def run(method: str, base: JawParams, *, tooth: str = "M1", n: int, seed: int,
     # a rerun would recompute the same numbers (seconds at N = 2048).
     store = _run_store(base, tooth, X, identity, store_root)
     analysis = f"conf{CONF_LEVEL}-resamples{RESAMPLES[method]}"
-    cached = {"indices": store.path / f"indices-{analysis}.csv",
-              "s2": store.path / f"indices_s2-{analysis}.csv"}
-    if cached["indices"].exists() and (not second_order or cached["s2"].exists()):
-        table = pd.read_csv(cached["indices"])
-        s2 = pd.read_csv(cached["s2"]) if second_order else None
+    names = {"indices": f"indices-{analysis}.csv", "s2": f"indices_s2-{analysis}.csv"}
+    found = {key: store.read_file(names[key])  # None if missing or damaged
+             for key in (("indices", "s2") if second_order else ("indices",))}
+    if all(data is not None for data in found.values()):
+        table = pd.read_csv(io.BytesIO(found["indices"]))
+        s2 = pd.read_csv(io.BytesIO(found["s2"])) if second_order else None
     else:
         table, s2 = analyze(method, spec, X, Y, seed=seed, second_order=second_order)
-        for key, frame in (("s2", s2), ("indices", table)):  # indices last: it marks done
+        for key, frame in (("s2", s2), ("indices", table)):
             if frame is not None:
-                text = frame.to_csv(index=False, float_format="%.17g")
-                _atomic_write(cached[key], lambda fh, text=text: fh.write(text.encode()))
+                store.write_file(names[key], frame.to_csv(index=False, float_format="%.17g")
+                                 .encode())
     return GlobalResult(method, spec, X, Y, table, s2)
 
 
