@@ -27,7 +27,9 @@ import numpy as np
 from scipy.optimize import minimize
 
 from jawlab.model.compiled import CompiledJaw, default_threads, per_case
+from jawlab.model.params import MUSCLE_NAMES
 from jawlab.model.patterns import activations
+from jawlab.solvers import domain
 from jawlab.solvers.checks import check_activation
 from jawlab.solvers.result import Equilibria, NotSettledError
 from jawlab.solvers.static import ResidualEvaluator, _setting, equilibria_from, rest_stiffness
@@ -62,9 +64,29 @@ def dynamic_model(jaw: CompiledJaw) -> mujoco.MjModel:
         return jaw.cache["dynamic_model"]
     m = jaw.solver_copy()
     stiffness = rest_stiffness([jaw], activations()[list(SCHEDULE_PATTERNS)])[0]
-    damping, timestep = settling_schedule(stiffness, jaw.mass_diag)
+    ratio = stiffness_ratio(stiffness[0], jaw.mass_diag)
+    if not ratio <= domain.DYNAMIC_MAX_STIFFNESS_RATIO:
+        raise domain.refuse(
+            "dynamic", jaw.tooth, "DYNAMIC_MAX_STIFFNESS_RATIO",
+            f"the jaw's fastest and slowest modes differ {ratio:.3g}-fold in stiffness per "
+            f"unit mass (at most {domain.DYNAMIC_MAX_STIFFNESS_RATIO:g} for its explicit "
+            "spring step)")
+    try:
+        damping, timestep = settling_schedule(stiffness, jaw.mass_diag)
+    except NotSettledError:
+        # Under load the muscles may undo the springs (a root far away): say so if so.
+        found = domain.diagnose(jaw.params, jaw.tooth, "dynamic",
+                                activations()[list(SCHEDULE_PATTERNS)],
+                                "no stable settling schedule")
+        if "(CONVERGENCE in" not in str(found):
+            raise found from None
+        raise domain.refuse("dynamic", jaw.tooth, "DYNAMIC_MAX_STIFFNESS_RATIO",
+                            f"no stable settling schedule (mode stiffness ratio {ratio:.3g})"
+                            ) from None
     m.dof_damping[:] = damping
     m.opt.timestep = timestep
+    jaw.cache["dynamic_steps"] = float(steps_per_decade(stiffness, jaw.mass_diag, damping,
+                                                        timestep).max())
     # The free-joint damping settles every direction; the springs' own damping (along
     # each tendon only) would only make the force read off the motion inexact.
     m.tendon_damping[:] = 0.0
@@ -75,6 +97,37 @@ def dynamic_model(jaw: CompiledJaw) -> mujoco.MjModel:
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
     jaw.cache["dynamic_model"] = m
     return m
+
+
+def stiffness_ratio(stiffness: np.ndarray, mass: np.ndarray) -> float:
+    """Largest over smallest eigenvalue of ``M^-1/2 K M^-1/2`` (symmetric part of the
+    springs-only rest stiffness ``K``): the square of the ratio of the jaw's fastest to
+    slowest natural frequency (inf if a mode is not held)."""
+    light = 0.5 * (stiffness + stiffness.T)
+    scale = 1.0 / np.sqrt(np.outer(mass, mass))
+    with np.errstate(all="ignore"):
+        if not np.all(np.isfinite(light * scale)):
+            return np.inf
+        w = np.linalg.eigvalsh(light * scale)
+    return float(w.max() / w.min()) if w.min() > 0 else np.inf
+
+
+def _check_steps(jaw: CompiledJaw, model: mujoco.MjModel, activation: np.ndarray,
+                 options: DynamicOptions) -> None:
+    """Refuse a jaw the dynamic solver would need too many steps (or too long) to settle:
+    the ramp plus, per decade the residual must fall (from the largest load to
+    ``force_tol``), the schedule's worst steps per decade."""
+    h = float(model.opt.timestep)
+    loads = np.array([jaw.params.max_force(m) for m in MUSCLE_NAMES for _ in (0, 1)])
+    load = max(float((activation * loads).sum(axis=1).max(initial=0.0)),
+               jaw.params.mass * jaw.params.gravity, options.force_tol)
+    decades = max(1.0, np.log10(load / options.force_tol))
+    steps = options.ramp_time / h + jaw.cache["dynamic_steps"] * decades
+    if not (steps <= domain.DYNAMIC_MAX_STEPS and steps * h <= options.max_time):
+        raise domain.refuse(
+            "dynamic", jaw.tooth, "DYNAMIC_MAX_STEPS",
+            f"settling would take about {steps:.3g} steps of {h:.3g} s (at most "
+            f"{domain.DYNAMIC_MAX_STEPS:g} steps and max_time {options.max_time} s)")
 
 
 def step_map(stiffness: np.ndarray, mass: np.ndarray, damping: np.ndarray,
@@ -153,7 +206,27 @@ def solve_dynamic_many(
         return []
     activation = check_activation(activation, jaws[0].model.nu)
     threads = default_threads() if threads is None else threads
-    models = [dynamic_model(j) for j in jaws]
+    for jaw in jaws:
+        domain.check_parameters(jaw.params, jaw.tooth, "dynamic")
+    with domain.quiet_mujoco() as warnings:
+        models = [dynamic_model(j) for j in jaws]
+        for jaw, model in zip(jaws, models, strict=True):
+            _check_steps(jaw, model, activation, options)
+        try:
+            return _solve_dynamic(jaws, models, activation, options, threads)
+        except _Unsettled as failed:
+            jaw = jaws[failed.jaw]
+            raise domain.failure(jaw.params, jaw.tooth, "dynamic", activation, failed.detail,
+                                 warnings) from None
+
+
+class _Unsettled(Exception):
+    def __init__(self, jaw: int, detail: str):
+        super().__init__(detail)
+        self.jaw, self.detail = jaw, detail
+
+
+def _solve_dynamic(jaws, models, activation, options, threads) -> list[Equilibria]:
     n = activation.shape[0]
     acts = np.tile(activation, (len(jaws), 1))
     which = np.repeat(np.arange(len(jaws)), n)
@@ -173,10 +246,10 @@ def solve_dynamic_many(
     bad = ~_balanced(g * np.stack([j.mass_diag for j in jaws])[which], options, slack=1.01)
     if bad.any():
         k = int(np.argmax(bad))
-        raise NotSettledError(
-            f"dynamic solver: {int(bad.sum())} of {len(bad)} cases settled by their motion "
-            f"but not by MuJoCo's residual (e.g. tooth {jaws[which[k]].tooth}, "
-            f"activation {acts[k].tolist()})")
+        raise domain.refuse(
+            "dynamic", jaws[which[k]].tooth, "MAX_RESIDUAL_FORCE",
+            f"{int(bad.sum())} of {len(bad)} cases settled by their motion but not by "
+            f"MuJoCo's residual (e.g. activation {acts[k].tolist()})")
     return [
         equilibria_from(jaw, "dynamic", activation, qpos[i * n : (i + 1) * n],
                         sensors[i * n : (i + 1) * n])
@@ -226,11 +299,9 @@ def _settle(jaws, models, pool, data, activation, which, options) -> np.ndarray:
         t0 = state[active, 0]
         if t0.max() > options.max_time:
             worst = active[0]
-            raise NotSettledError(
-                f"dynamic solver: {active.size} of {n} cases had not settled after "
-                f"{options.max_time} s simulated (e.g. tooth {jaws[which[worst]].tooth}, "
-                f"activation {activation[worst].tolist()})"
-            )
+            raise _Unsettled(int(which[worst]),
+                             f"{active.size} of {n} cases had not settled after "
+                             f"{options.max_time} s simulated")
         ctrl = np.ascontiguousarray(
             _ramp(activation[active], t0, nstep, dt[active], options.ramp_time))
         out = np.empty((active.size, nstep, jaw0.nstate))

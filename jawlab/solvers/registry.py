@@ -20,10 +20,12 @@ from typing import Any
 
 import numpy as np
 
+from jawlab.errors import NotSettledError
 from jawlab.model.compiled import CompiledJaw, rotvec_to_quat
 from jawlab.model.params import JawParams
 from jawlab.model.patterns import activations
-from jawlab.solvers import kernel
+from jawlab.solvers import domain, kernel
+from jawlab.solvers.checks import check_activation
 from jawlab.solvers.dynamic import DynamicOptions, solve_dynamic_many
 from jawlab.solvers.result import Equilibria
 from jawlab.solvers.static import StaticOptions, _setting, solve_static_many
@@ -43,6 +45,7 @@ class KernelOptions:
 
 
 def _prepare_mujoco(params: JawParams, tooth: str) -> CompiledJaw:
+    domain.check_rigid_body(params)
     return CompiledJaw(params, tooth)
 
 
@@ -52,10 +55,13 @@ class PackedCase:
 
     tooth: str
     packed: np.ndarray
+    #: The parameters, for :mod:`jawlab.solvers.domain`'s checks of the kernel's results.
+    params: JawParams | None = field(default=None, repr=False, compare=False)
 
 
 def _prepare_kernel(params: JawParams, tooth: str) -> PackedCase:
-    return PackedCase(tooth, kernel.pack_params(params, tooth))
+    domain.check_rigid_body(params)
+    return PackedCase(tooth, kernel.pack_params(params, tooth), params)
 
 
 def _solve_static(prepared, activation, *, threads=None, options=None):
@@ -68,26 +74,56 @@ def _solve_dynamic(prepared, activation, *, threads=None, options=None):
                               options=options or DynamicOptions())
 
 
-def _solve_kernel(prepared, activation, *, threads=None, options=None):
-    """The compiled kernel, as :class:`Equilibria` (poses rebuilt from its translations
-    and rotation vectors).  ``threads`` sets numba's pool for this call."""
+def _run_kernel(packed: np.ndarray, activation: np.ndarray, threads) -> dict[str, np.ndarray]:
     import numba
 
-    if not len(prepared):
-        return []
-    packed = np.stack([c.packed for c in prepared])
     saved = numba.get_num_threads()
     if threads:
         numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
     try:
-        out = kernel.solve_equilibria(packed, activation)
+        return kernel.solve_equilibria(packed, activation)
     finally:
         numba.set_num_threads(saved)
+
+
+def _kernel_case_params(case: PackedCase) -> JawParams:
+    if case.params is None:
+        raise ValueError("kernel cases need their parameters (prepare them with the registry)")
+    return case.params
+
+
+def _solve_kernel(prepared, activation, *, threads=None, options=None):
+    """The compiled kernel, as :class:`Equilibria` (poses rebuilt from its translations
+    and rotation vectors), inside :mod:`jawlab.solvers.domain`: the parameters are
+    checked before solving and every result after (residual from the numpy balance),
+    and a case the kernel cannot solve is refused naming the limit it crosses.
+    ``threads`` sets numba's pool for this call."""
+    if not len(prepared):
+        return []
+    activation = check_activation(activation)
+    for case in prepared:
+        domain.check_parameters(_kernel_case_params(case), case.tooth, "kernel")
+    packed = np.stack([c.packed for c in prepared])
+    try:
+        out = _run_kernel(packed, activation, threads)
+    except NotSettledError as exc:
+        # Find the first set that fails on its own and say why.
+        for case in prepared:
+            try:
+                _run_kernel(case.packed[None], activation, threads)
+            except NotSettledError as alone:
+                detail = str(alone).split(" (e.g.")[0].removeprefix("kernel: ")
+                raise domain.diagnose(case.params, case.tooth, "kernel", activation,
+                                      detail) from None
+        raise exc
     com = packed[:, kernel.LAYOUT["mandible.centre_of_mass"]]
     result = []
     for i, case in enumerate(prepared):
         qpos = np.concatenate([com[i] + out["translation"][i], rotvec_to_quat(out["rotation"][i])],
                               axis=1)
+        forces = (out["food"][i], out["tmj_left"][i], out["tmj_right"][i])
+        domain.check_equilibria(case.params, case.tooth, "kernel", activation, qpos, forces,
+                                out["rotation"][i])
         result.append(Equilibria(
             tooth=case.tooth, solver="kernel", activation=activation, food=out["food"][i],
             tmj_left=out["tmj_left"][i], tmj_right=out["tmj_right"][i], qpos=qpos,

@@ -29,11 +29,16 @@ import mujoco.rollout
 import numpy as np
 
 from jawlab.model.compiled import CompiledJaw, default_threads, integrate_free, per_case
-from jawlab.solvers import kernel
-from jawlab.solvers.checks import MAX_ROTATION, check_activation
+from jawlab.solvers import domain, kernel
+from jawlab.solvers.checks import check_activation
 from jawlab.solvers.result import Equilibria, NotSettledError
 
 _RESIDUAL_STEP = 1e-3  # s; only scales qvel, which is divided out again
+# kg and m: the residual model's mass and radius of gyration (see residual_model); they
+# scale qacc, which is divided out again, so that MuJoCo never sees a huge acceleration.
+_RESIDUAL_MASS = 1e4
+_FORCE_ERROR = 1e-3  # N; converged poses have a spring-force error below this
+_RESIDUAL_RADIUS = 0.05
 
 
 def _setting(default, meaning: str):
@@ -66,8 +71,24 @@ def residual_model(jaw: CompiledJaw) -> mujoco.MjModel:
     m.opt.timestep = _RESIDUAL_STEP
     m.dof_damping[:] = 0.0
     m.tendon_damping[:] = 0.0
+    # At rest the generalised force f does not depend on the mass matrix except through
+    # the weight, so the residual model carries a fixed mass and inertia (the weight kept
+    # by scaling gravity) and ResidualEvaluator rescales M'^-1 f to the jaw's own M^-1 f.
+    # MuJoCo refuses accelerations above 1e10 (it warns and resets the state): with the
+    # jaw's own mass a 1e-12 kg m^2 inertia, or a heavy load on a light jaw, reaches it.
+    body = int(m.jnt_bodyid[0])
+    m.opt.gravity[:] = m.opt.gravity * (float(m.body_mass[body]) / _RESIDUAL_MASS)
+    m.body_mass[body] = _RESIDUAL_MASS
+    m.body_inertia[body] = _RESIDUAL_MASS * _RESIDUAL_RADIUS**2
+    mujoco.mj_setConst(m, mujoco.MjData(m))  # the free body's cached mass matrix (dof_M0)
     jaw.cache["residual_model"] = m
     return m
+
+
+def _residual_scale(jaw: CompiledJaw) -> np.ndarray:
+    """``M' / M`` per degree of freedom: turns the residual model's ``M'^-1 f`` into ``M^-1 f``."""
+    residual_mass = np.r_[np.full(3, _RESIDUAL_MASS), np.full(3, _RESIDUAL_MASS * _RESIDUAL_RADIUS**2)]
+    return residual_mass / jaw.mass_diag
 
 
 class ResidualEvaluator:
@@ -76,6 +97,7 @@ class ResidualEvaluator:
     def __init__(self, jaws: Sequence[CompiledJaw], threads: int | None = None):
         self.jaws = list(jaws)
         self.models = [residual_model(j) for j in self.jaws]
+        self._scale = np.stack([_residual_scale(j) for j in self.jaws])
         self.threads = default_threads() if threads is None else threads
         self._pool = mujoco.rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
         self._data = [mujoco.MjData(self.models[0]) for _ in range(max(1, self.threads))]
@@ -108,7 +130,8 @@ class ResidualEvaluator:
             state=state, sensordata=sensordata,
         )
         # Sensors are computed inside the step at the pre-step pose, i.e. at qpos.
-        return state[:, 0, jaw.qvel_slice] / _RESIDUAL_STEP, sensordata[:, 0, :]
+        g = state[:, 0, jaw.qvel_slice] * (self._scale[which] / _RESIDUAL_STEP)
+        return g, sensordata[:, 0, :]
 
 
 def _fd_jacobian(evaluate, qpos, ctrl, which, g0, eps) -> np.ndarray:
@@ -172,10 +195,29 @@ def rest_stiffness(jaws: Sequence[CompiledJaw], activation: np.ndarray,
 
 def _fd_steps(evaluate, qpos, activation, which, g, eps) -> tuple[np.ndarray, np.ndarray]:
     """Newton steps with a finite-difference Jacobian: the fallback for a case the
-    analytic Jacobian does not contract (a model the kernel does not describe)."""
-    inv = np.linalg.inv(_fd_jacobian(evaluate, qpos, activation, which, g, eps))
-    step = -np.einsum("nij,nj->ni", inv, g)
-    return integrate_free(qpos, step), np.abs(step).max(axis=1)
+    analytic Jacobian does not contract (a model the kernel does not describe).  A case
+    whose Jacobian is singular gets an infinite step (the caller refuses it)."""
+    jac = _fd_jacobian(evaluate, qpos, activation, which, g, eps)
+    step = np.full_like(g, np.inf)
+    with np.errstate(all="ignore"):
+        good = np.all(np.isfinite(jac), axis=(1, 2)) & np.all(np.isfinite(g), axis=1)
+        idx = np.flatnonzero(good)
+        if idx.size:
+            idx = idx[np.linalg.matrix_rank(jac[idx]) == jac.shape[-1]]
+        if idx.size:
+            step[idx] = -np.linalg.solve(jac[idx], g[idx][..., None])[..., 0]
+    moved = qpos.copy()
+    finite = np.all(np.isfinite(step), axis=1)
+    moved[finite] = integrate_free(qpos[finite], step[finite])
+    return moved, np.abs(step).max(axis=1)
+
+
+class _Unsettled(Exception):
+    """Newton's method failed for some cases: the first failing case and what happened."""
+
+    def __init__(self, case: int, detail: str):
+        super().__init__(detail)
+        self.case, self.detail = case, detail
 
 
 def _newton(evaluate, activation, which, options) -> tuple[np.ndarray, np.ndarray]:
@@ -186,9 +228,12 @@ def _newton(evaluate, activation, which, options) -> tuple[np.ndarray, np.ndarra
     quadratic and a case needs three or four evaluations.  A case is done when the
     step its measured residual asks for is below ``step_tol``: the pose is then
     within about that distance of the root and its sensors are already read.
+    Raises :class:`_Unsettled` naming the first case that fails.
     """
     n = activation.shape[0]
     mass = np.stack([j.mass_diag for j in evaluate.jaws])[which]
+    stiffest = np.array([max(j.params.tmj_stiffness, j.params.food_stiffness)
+                         for j in evaluate.jaws])
     # Each case starts from its own jaw's unloaded pose (centres of mass may differ).
     qpos = np.stack([j.qpos0 for j in evaluate.jaws])[which]
     g = _unloaded_residual(evaluate, activation, which)
@@ -197,39 +242,39 @@ def _newton(evaluate, activation, which, options) -> tuple[np.ndarray, np.ndarra
     active = np.arange(n)
     for iteration in range(options.max_iter):
         if iteration < options.fd_after:
+            with np.errstate(all="ignore"):
+                wrench = g[active] * mass[active]
             moved, step = kernel.tangent_steps(evaluate.packed, which[active], activation[active],
-                                               qpos[active], g[active] * mass[active])
+                                               qpos[active], wrench)
         else:
             # Newton with an exact Jacobian needs three or four steps; a case still
             # going after this many has a model the analytic Jacobian does not describe.
             moved, step = _fd_steps(evaluate, qpos[active], activation[active], which[active],
                                     g[active], options.fd_step)
-        done = measured[active] & (step < options.step_tol)
+        # A step below step_tol bounds the force error by the stiffest spring times the
+        # step; for springs stiffer than about 1e9 N/m the step must also be small enough
+        # for that bound to stay below _FORCE_ERROR.
+        done = (measured[active] & (step < options.step_tol)
+                & (step * stiffest[which[active]] < _FORCE_ERROR))
         active, moved, step = active[~done], moved[~done], step[~done]
         if active.size == 0:
             return qpos, sensors
-        if not np.all(np.isfinite(step)):
-            raise NotSettledError(
-                f"static solver: singular Jacobian in {int((~np.isfinite(step)).sum())} of "
-                f"{n} cases")
+        bad = ~np.isfinite(step) | ~np.all(np.isfinite(moved), axis=1)
+        if bad.any():
+            raise _Unsettled(int(active[np.argmax(bad)]),
+                             f"singular or non-finite Newton step in {int(bad.sum())} of {n} cases")
         g_new, sensors[active] = evaluate(moved, activation[active], which[active])
         qpos[active], measured[active], g[active] = moved, True, g_new
-    raise NotSettledError(
-        f"static solver: {active.size} of {n} cases did not converge in "
-        f"{options.max_iter} Newton iterations"
-    )
+    raise _Unsettled(int(active[0]), f"{active.size} of {n} cases did not converge in "
+                                     f"{options.max_iter} Newton iterations")
 
 
 def equilibria_from(jaw: CompiledJaw, solver: str, activation, qpos, sensors) -> Equilibria:
+    """The equilibria as :class:`Equilibria`, once :mod:`jawlab.solvers.domain` accepts them."""
     forces = jaw.spring_forces(sensors)
     translation, rotation = jaw.displacement(qpos)
-    angle = np.linalg.norm(rotation, axis=1)
-    if np.any(angle > MAX_ROTATION):
-        k = int(np.argmax(angle))
-        raise NotSettledError(
-            f"{solver} solver: implausible equilibrium at tooth {jaw.tooth} (mandible rotated "
-            f"{angle[k]:.2f} rad for activation {activation[k].tolist()})"
-        )
+    domain.check_equilibria(jaw.params, jaw.tooth, solver, activation, qpos,
+                            tuple(forces.values()), rotation)
     return Equilibria(
         tooth=jaw.tooth, solver=solver, activation=activation, food=forces["food"],
         tmj_left=forces["tmj_left"], tmj_right=forces["tmj_right"], qpos=qpos,
@@ -244,19 +289,36 @@ def solve_static_many(
     options: StaticOptions = StaticOptions(),
     threads: int | None = None,
 ) -> list[Equilibria]:
-    """Equilibria of every jaw for every row of ``activation`` (n, 8), in one batch."""
+    """Equilibria of every jaw for every row of ``activation`` (n, 8), in one batch.
+
+    Cases outside :mod:`jawlab.solvers.domain` are refused (one-line
+    :class:`NotSettledError`); MuJoCo's warnings are captured, never printed.
+    """
     if not jaws:
         return []
     activation = check_activation(activation, jaws[0].model.nu)
+    for jaw in jaws:
+        domain.check_parameters(jaw.params, jaw.tooth, "static")
     n = activation.shape[0]
     which = np.repeat(np.arange(len(jaws)), n)
-    with ResidualEvaluator(jaws, threads) as evaluate:
-        qpos, sensors = _newton(evaluate, np.tile(activation, (len(jaws), 1)), which, options)
-    return [
-        equilibria_from(jaw, "static", activation, qpos[i * n : (i + 1) * n],
-                        sensors[i * n : (i + 1) * n])
-        for i, jaw in enumerate(jaws)
-    ]
+    with domain.quiet_mujoco() as warnings, ResidualEvaluator(jaws, threads) as evaluate:
+        try:
+            qpos, sensors = _newton(evaluate, np.tile(activation, (len(jaws), 1)), which,
+                                    options)
+        except _Unsettled as failed:
+            jaw = jaws[which[failed.case]]
+            raise domain.failure(jaw.params, jaw.tooth, "static", activation, failed.detail,
+                                 warnings) from None
+    try:
+        return [
+            equilibria_from(jaw, "static", activation, qpos[i * n : (i + 1) * n],
+                            sensors[i * n : (i + 1) * n])
+            for i, jaw in enumerate(jaws)
+        ]
+    except NotSettledError:
+        if warnings:  # MuJoCo reset a state: say so rather than what it left behind
+            raise domain.mujoco_refusal("static", jaws[0].tooth, warnings) from None
+        raise
 
 
 def solve_static(

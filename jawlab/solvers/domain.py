@@ -1,0 +1,398 @@
+"""The validity domain: which equilibria of this model mean something, written once.
+
+The jaw model is a rigid mandible held by three zero-rest-length springs (the two
+temporomandibular joints and the food at the bite point) and pulled by eight muscles
+of constant force.  That is a *small-displacement* model of a joint: it is a fair
+stand-in for a condyle pressed into its fossa, and no stand-in at all for a condyle
+that has left it.  Every solver (static, dynamic, kernel) applies the limits below,
+and outside them refuses the case with :class:`~jawlab.errors.NotSettledError`
+whose message is one line naming the limit crossed and what to try.  Inside them
+every solver that supports the case returns it, and the solvers agree.
+
+Before solving (the parameters alone)
+-------------------------------------
+``MIN_SEPARATION``
+    The two condyles, the bite point and the line between the condyles, and each
+    muscle's origin and insertion, must be at least this far apart.  Three springs
+    hold all six degrees of freedom only if their points are not on one line: with
+    the condyles at one point, or the tooth on the axis through the condyles, the
+    jaw can spin about that line held by nothing but the muscles, and the equations
+    have no unique answer.  A muscle whose ends (nearly) meet has no direction.
+``MAX_REACH``
+    Every landmark (condyles, bite point, centre of mass, muscle ends) within this
+    distance of the point midway between the condyles.  A human mandible is about
+    ten centimetres long; a landmark a metre away describes no jaw.
+
+At the returned equilibrium
+---------------------------
+``FINITE``
+    Every force and pose component finite.
+``MAX_ROTATION``
+    The mandible rotated no further than this from its unloaded orientation: a
+    further root of the equations is the mandible turned over, not an equilibrium
+    of the jaw (over the paper's ranges the largest rotation is about 0.3 rad).
+``MAX_DISPLACEMENT``
+    Each condyle and the bite point no further than this from its rest position.
+    Over the paper's ranges (the sensitivity analyses included) the largest
+    displacement is about 2.5 cm, as soft joints let the condyles slide under full
+    load; the real condyle translates about 1-2 cm in wide opening.  Beyond twice
+    that, a joint spring is asked to stand in for a dislocation.
+``MAX_RESIDUAL_FORCE`` / ``MAX_RESIDUAL_MOMENT``
+    The net force and moment on the mandible at the returned pose, recomputed in
+    plain numpy (:mod:`jawlab.solvers.balance`, not MuJoCo and not the kernel),
+    below these (plus rounding: ``RESIDUAL_ROUNDING`` times the largest force
+    acting).  They are ten times the dynamic solver's settling tolerance and a
+    fifth of the agreement the solvers are held to.
+``MIN_CONDITIONING``
+    The tangent stiffness at the equilibrium (the derivative of the net force and
+    moment with respect to the pose, by central differences of the same numpy
+    balance, rotations and moments scaled by a 5 cm lever arm so every entry is in
+    N/m) has its smallest singular value no smaller than this fraction of its
+    largest.  A (nearly) singular stiffness means the pose is not determined by
+    the forces: a direction the springs do not hold, or muscles whose turning
+    pull cancels the springs.  Displacements and forces there are rounding noise.
+
+What each solver supports (inside the domain)
+---------------------------------------------
+The static solver (MuJoCo residual, analytic Newton) and the kernel (numba
+Newton) support the whole domain.  The dynamic solver integrates the motion with
+an explicit spring step, which is stable only while the step times the jaw's
+fastest natural frequency stays small, and settles in a number of steps that
+grows with the ratio of its fastest to slowest mode; so it supports a jaw whose
+mass-normalised stiffness (at rest, springs alone) has eigenvalues within
+``DYNAMIC_MAX_STIFFNESS_RATIO`` of each other (``settling_schedule`` finds no
+stable schedule from a few thousand), and whose ramp and settling need at most
+``DYNAMIC_MAX_STEPS`` time steps.  For anything else it says so and suggests
+``--solver static``.
+
+MuJoCo's own warnings (it prints "Nan, Inf or huge value in QACC" and resets the
+state) are captured while a solver runs (:func:`quiet_mujoco`): they never reach
+the terminal, and a case that provoked one is refused, never reported.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+from collections.abc import Iterator, Sequence
+
+import numpy as np
+
+from jawlab.errors import NotSettledError, ParameterError
+from jawlab.model.compiled import integrate_free, quat_to_mat, quat_to_rotvec
+from jawlab.model.params import MUSCLE_NAMES, JawParams, mirror
+from jawlab.solvers.balance import net_wrench
+from jawlab.solvers.checks import MAX_ROTATION
+
+__all__ = [
+    "DYNAMIC_MAX_STEPS", "DYNAMIC_MAX_STIFFNESS_RATIO", "LIMITS", "LEVER_ARM",
+    "MAX_DISPLACEMENT", "MAX_REACH", "MAX_RESIDUAL_FORCE", "MAX_RESIDUAL_MOMENT",
+    "MAX_ROTATION", "MIN_CONDITIONING", "MIN_SEPARATION", "RESIDUAL_ROUNDING",
+    "check_equilibria", "check_parameters", "diagnose", "quiet_mujoco", "refuse",
+]
+
+#: m; condyles apart, bite point off the intercondylar axis, muscle ends apart.
+MIN_SEPARATION = 0.005
+#: m; every landmark within this of the midpoint between the condyles.
+MAX_REACH = 0.3
+#: m; largest displacement of a condyle or the bite point from its rest position.
+MAX_DISPLACEMENT = 0.05
+#: N and N m; largest net force and moment at a returned pose (numpy balance).
+MAX_RESIDUAL_FORCE = 1e-2
+MAX_RESIDUAL_MOMENT = 5e-4
+#: Relative rounding allowance of the residual, times the largest force that acts or that
+#: a spring would exert stretched by MAX_REACH (a pose rounded by one part in 1e16
+#: moves a 1e12 N/m spring's force by about 1e-5 N).
+RESIDUAL_ROUNDING = 1e-14
+#: Smallest ratio of the tangent stiffness's smallest to largest singular value.
+MIN_CONDITIONING = 1e-10
+#: m; scales rotations (rad) and moments (N m) to the jaw's size for the conditioning.
+LEVER_ARM = 0.05
+#: Largest ratio of the largest to smallest eigenvalue of M^-1/2 K M^-1/2 (springs
+#: alone, at rest) the dynamic solver's explicit spring step settles.
+DYNAMIC_MAX_STIFFNESS_RATIO = 1e3
+#: Most time steps the dynamic solver may need (ramp plus predicted settling).
+DYNAMIC_MAX_STEPS = 2e5
+
+#: Every limit's name; each refusal names one of them.
+LIMITS = ("MIN_SEPARATION", "MAX_REACH", "FINITE", "MAX_ROTATION", "MAX_DISPLACEMENT",
+          "MAX_RESIDUAL_FORCE", "MAX_RESIDUAL_MOMENT", "MIN_CONDITIONING",
+          "DYNAMIC_MAX_STIFFNESS_RATIO", "DYNAMIC_MAX_STEPS", "CONVERGENCE")
+
+#: What to try, per limit.
+_ADVICE = {
+    "MIN_SEPARATION": "move the landmarks apart",
+    "MAX_REACH": "check the landmarks' units (cm) and positions",
+    "FINITE": "use smaller forces or stiffnesses",
+    "MAX_ROTATION": "use stiffer joints or food, or weaker muscles",
+    "MAX_DISPLACEMENT": "use stiffer joints or food, or weaker muscles",
+    "MAX_RESIDUAL_FORCE": "try --solver static",
+    "MAX_RESIDUAL_MOMENT": "try --solver static",
+    "MIN_CONDITIONING": "use comparable joint and food stiffnesses, or move the landmarks",
+    "DYNAMIC_MAX_STIFFNESS_RATIO": "try --solver static",
+    "DYNAMIC_MAX_STEPS": "try --solver static",
+    "CONVERGENCE": "try --solver static, or parameters nearer the paper's",
+}
+
+
+def _cm(x: float) -> str:
+    return f"{x * 100:.3g} cm"
+
+
+def refuse(solver: str, tooth: str, limit: str, detail: str) -> NotSettledError:
+    """The one-line refusal: solver, tooth, the limit crossed and what to try."""
+    assert limit in LIMITS, limit
+    advice = _ADVICE[limit]
+    if solver == "static":
+        advice = advice.replace("--solver static", "--solver kernel")
+    return NotSettledError(
+        f"{solver} solver: outside the validity domain at tooth {tooth}: {detail} "
+        f"({limit} in jawlab.solvers.domain); {advice}")
+
+
+# ------------------------------------------------------------------ before solving
+def _landmarks(params: JawParams, tooth: str) -> dict[str, np.ndarray]:
+    points = {"tmj.position": params.tmj_left, f"teeth.{tooth}": params.tooth(tooth),
+              "mandible.centre_of_mass": params.centre_of_mass}
+    for name in MUSCLE_NAMES:
+        points[f"muscles.{name}.origin"] = params.origin(name)
+        points[f"muscles.{name}.insertion"] = params.insertion(name)
+    return points
+
+
+def check_rigid_body(params: JawParams) -> None:
+    """:class:`~jawlab.errors.ParameterError` unless the principal moments of inertia
+    are those of a rigid body (each at most the sum of the other two), which MuJoCo
+    also requires."""
+    a, b, c = sorted(params.inertia)
+    if a + b < c * (1 - 1e-12):
+        raise ParameterError(
+            f"mandible.inertia: no rigid body has these principal moments (each must be at "
+            f"most the sum of the other two), got {params.inertia.tolist()}")
+
+
+def check_parameters(params: JawParams, tooth: str, solver: str) -> None:
+    """Refuse a case whose parameters alone put it outside the domain (no solve)."""
+    scalars = [params.mass, params.gravity, params.tmj_stiffness, params.food_stiffness,
+               *params.inertia, *(params.max_force(m) for m in MUSCLE_NAMES)]
+    points = _landmarks(params, tooth)
+    if not (np.all(np.isfinite(scalars)) and all(np.all(np.isfinite(p)) for p in points.values())):
+        raise refuse(solver, tooth, "FINITE", "a parameter is not finite")
+    left = params.tmj_left
+    right = mirror(left)
+    if np.linalg.norm(left - right) < MIN_SEPARATION:
+        raise refuse(solver, tooth, "MIN_SEPARATION",
+                     f"the condyles are {_cm(np.linalg.norm(left - right))} apart "
+                     f"(at least {_cm(MIN_SEPARATION)})")
+    mid = 0.5 * (left + right)
+    for key, point in points.items():
+        reach = float(np.linalg.norm(point - mid))
+        if reach > MAX_REACH:
+            raise refuse(solver, tooth, "MAX_REACH",
+                         f"{key} is {_cm(reach)} from the condyles (at most {_cm(MAX_REACH)})")
+    axis = (left - right) / np.linalg.norm(left - right)
+    off = params.tooth(tooth) - mid
+    off_axis = float(np.linalg.norm(off - axis * (off @ axis)))
+    if off_axis < MIN_SEPARATION:
+        raise refuse(solver, tooth, "MIN_SEPARATION",
+                     f"the bite point is {_cm(off_axis)} from the line through the condyles "
+                     f"(at least {_cm(MIN_SEPARATION)}), so nothing holds the jaw's turn "
+                     "about it")
+    for name in MUSCLE_NAMES:
+        length = float(np.linalg.norm(params.origin(name) - params.insertion(name)))
+        if length < MIN_SEPARATION:
+            raise refuse(solver, tooth, "MIN_SEPARATION",
+                         f"muscles.{name} is {_cm(length)} long (at least {_cm(MIN_SEPARATION)})")
+
+
+# ------------------------------------------------------------- at the equilibrium
+def _scaled_wrench(params, tooth, qpos, activation) -> np.ndarray:
+    force, moment = net_wrench(params, tooth, qpos, activation)
+    return np.concatenate([force, moment / LEVER_ARM], axis=1)
+
+
+def tangent_stiffness(params: JawParams, tooth: str, qpos: np.ndarray,
+                      activation: np.ndarray) -> np.ndarray:
+    """``-d(force, moment / L)/d(translation, L rotation)`` (n, 6, 6) in N/m at poses
+    ``qpos`` (n, 7), by central differences of the numpy balance (``L`` = :data:`LEVER_ARM`)."""
+    n = qpos.shape[0]
+    eps = 1e-7  # m, and m of arc at the lever arm
+    jac = np.empty((n, 6, 6))
+    for i in range(6):
+        dq = np.zeros((n, 6))
+        dq[:, i] = eps if i < 3 else eps / LEVER_ARM
+        plus = _scaled_wrench(params, tooth, integrate_free(qpos, dq), activation)
+        minus = _scaled_wrench(params, tooth, integrate_free(qpos, -dq), activation)
+        jac[:, :, i] = -(plus - minus) / (2 * eps)
+    return jac
+
+
+def conditioning(stiffness: np.ndarray) -> np.ndarray:
+    """Smallest over largest singular value of each (…, 6, 6) stiffness (0 if not finite)."""
+    good = np.all(np.isfinite(stiffness), axis=(-2, -1))
+    s = np.linalg.svd(np.where(good[..., None, None], stiffness, 0.0), compute_uv=False)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = s[..., -1] / s[..., 0]
+    return np.where(good & (s[..., 0] > 0), ratio, 0.0)
+
+
+def _load_scale(params: JawParams, activation: np.ndarray) -> np.ndarray:
+    """The largest force (N) in each row: a muscle, the weight, or a spring stretched by
+    :data:`MAX_REACH`."""
+    forces = np.array([params.max_force(m) for m in MUSCLE_NAMES for _ in (0, 1)])
+    spring = max(params.tmj_stiffness, params.food_stiffness) * MAX_REACH
+    return np.maximum((activation * forces).max(axis=1, initial=0.0),
+                      max(params.mass * params.gravity, spring))
+
+
+def _point_displacements(params: JawParams, tooth: str, qpos: np.ndarray) -> dict[str, np.ndarray]:
+    com0 = params.centre_of_mass
+    rot = quat_to_mat(qpos[:, 3:7])
+    out = {}
+    for key, p0 in (("left condyle", params.tmj_left), ("right condyle", mirror(params.tmj_left)),
+                    ("bite point", params.tooth(tooth))):
+        moved = qpos[:, :3] + np.einsum("nij,j->ni", rot, p0 - com0)
+        out[key] = np.linalg.norm(moved - p0, axis=1)
+    return out
+
+
+def violation(params: JawParams, tooth: str, activation: np.ndarray, qpos: np.ndarray,
+              forces: Sequence[np.ndarray] = (), rotation: np.ndarray | None = None,
+              ) -> tuple[str, str] | None:
+    """The first limit the equilibria (poses ``qpos`` (n, 7), reported ``forces``)
+    cross, as (limit, detail), or None if every row is inside the domain."""
+    def row(k: int) -> str:
+        return f"activation {np.round(activation[k], 3).tolist()}"
+
+    finite = np.all(np.isfinite(qpos), axis=1)
+    for f in forces:
+        finite &= np.all(np.isfinite(f), axis=1)
+    if not finite.all():
+        return "FINITE", f"a non-finite force or pose for {row(int(np.argmin(finite)))}"
+    if rotation is None:
+        rotation = quat_to_rotvec(qpos[:, 3:7])
+    angle = np.linalg.norm(rotation, axis=1)
+    if angle.size and angle.max() > MAX_ROTATION:
+        k = int(np.argmax(angle))
+        return "MAX_ROTATION", (f"implausible equilibrium: mandible rotated {angle[k]:.2f} rad (at most {MAX_ROTATION}) "
+                                f"for {row(k)}")
+    for key, d in _point_displacements(params, tooth, qpos).items():
+        if d.size and d.max() > MAX_DISPLACEMENT:
+            k = int(np.argmax(d))
+            return "MAX_DISPLACEMENT", (f"{key} displaced {_cm(d[k])} (at most "
+                                        f"{_cm(MAX_DISPLACEMENT)}) for {row(k)}")
+    force, moment = net_wrench(params, tooth, qpos, activation)
+    rounding = RESIDUAL_ROUNDING * _load_scale(params, activation)
+    fres = np.abs(force).max(axis=1, initial=0.0)
+    mres = np.abs(moment).max(axis=1, initial=0.0)
+    bad_f = fres > MAX_RESIDUAL_FORCE + rounding
+    if bad_f.any():
+        k = int(np.argmax(bad_f))
+        return "MAX_RESIDUAL_FORCE", (f"net force {fres[k]:.3g} N at the returned pose "
+                                      f"(at most {MAX_RESIDUAL_FORCE} N) for {row(k)}")
+    bad_m = mres > MAX_RESIDUAL_MOMENT + rounding * LEVER_ARM
+    if bad_m.any():
+        k = int(np.argmax(bad_m))
+        return "MAX_RESIDUAL_MOMENT", (f"net moment {mres[k]:.3g} N m at the returned pose "
+                                       f"(at most {MAX_RESIDUAL_MOMENT} N m) for {row(k)}")
+    ratio = conditioning(tangent_stiffness(params, tooth, qpos, activation))
+    if ratio.size and ratio.min() < MIN_CONDITIONING:
+        k = int(np.argmin(ratio))
+        return "MIN_CONDITIONING", (f"tangent stiffness nearly singular (smallest/largest "
+                                    f"singular value {ratio[k]:.2g}, at least "
+                                    f"{MIN_CONDITIONING:g}) for {row(k)}")
+    return None
+
+
+def check_equilibria(params: JawParams, tooth: str, solver: str, activation: np.ndarray,
+                     qpos: np.ndarray, forces: Sequence[np.ndarray] = (),
+                     rotation: np.ndarray | None = None) -> None:
+    """Refuse (raise) unless every returned equilibrium is inside the domain."""
+    found = violation(params, tooth, activation, qpos, forces, rotation)
+    if found is not None:
+        raise refuse(solver, tooth, *found)
+
+
+# ------------------------------------------------------------ when a solve fails
+def rest_pose(params: JawParams, n: int) -> np.ndarray:
+    return np.tile(np.r_[params.centre_of_mass, 1.0, 0.0, 0.0, 0.0], (n, 1))
+
+
+def diagnose(params: JawParams, tooth: str, solver: str, activation: np.ndarray,
+             detail: str) -> NotSettledError:
+    """The refusal for a case a solver could not bring to equilibrium.
+
+    Newton's method fails near a singular stiffness or towards a root far outside the
+    domain; the linear estimate at the unloaded pose (one Newton step with the
+    stiffness there, from the numpy balance) tells which.  If it crosses no limit, the
+    refusal is the solver's own non-convergence (``CONVERGENCE``) with ``detail``.
+    """
+    check_parameters(params, tooth, solver)
+    n = activation.shape[0]
+    q0 = rest_pose(params, n)
+    stiffness = tangent_stiffness(params, tooth, q0, activation)
+    ratio = conditioning(stiffness)
+    if ratio.size and ratio.min() < MIN_CONDITIONING:
+        k = int(np.argmin(ratio))
+        return refuse(solver, tooth, "MIN_CONDITIONING",
+                      f"tangent stiffness at rest nearly singular (smallest/largest singular "
+                      f"value {ratio[k]:.2g}, at least {MIN_CONDITIONING:g}) for activation "
+                      f"{np.round(activation[k], 3).tolist()}")
+    wrench = _scaled_wrench(params, tooth, q0, activation)
+    with np.errstate(all="ignore"):
+        step = np.linalg.solve(stiffness, wrench[..., None])[..., 0]
+    step[:, 3:] /= LEVER_ARM
+    estimate = integrate_free(q0, step)
+    found = violation(params, tooth, activation, estimate, rotation=step[:, 3:])
+    if found is not None and found[0] in ("FINITE", "MAX_ROTATION", "MAX_DISPLACEMENT"):
+        limit, what = found
+        what = what.replace("implausible equilibrium: ", "")
+        return refuse(solver, tooth, limit, f"{detail}; linear estimate at rest: {what}")
+    return refuse(solver, tooth, "CONVERGENCE", detail)
+
+
+# ---------------------------------------------------------------- MuJoCo's warnings
+_quiet_lock = threading.RLock()
+
+
+class WarningLog:
+    """MuJoCo warnings captured while :func:`quiet_mujoco` is active."""
+
+    def __init__(self) -> None:
+        self.messages: list[str] = []
+
+    def __bool__(self) -> bool:
+        return bool(self.messages)
+
+    def first(self) -> str:
+        return self.messages[0].strip().splitlines()[0] if self.messages else ""
+
+
+@contextlib.contextmanager
+def quiet_mujoco() -> Iterator[WarningLog]:
+    """Route MuJoCo's warnings (``mju_user_warning``) into a :class:`WarningLog`
+    instead of the terminal, for the duration of the block."""
+    import mujoco
+
+    log = WarningLog()
+    with _quiet_lock:
+        previous = mujoco.get_mju_user_warning()
+        mujoco.set_mju_user_warning(log.messages.append)
+        try:
+            yield log
+        finally:
+            mujoco.set_mju_user_warning(previous)
+
+
+def mujoco_refusal(solver: str, tooth: str, log: WarningLog) -> NotSettledError:
+    """The refusal for a case during which MuJoCo warned (and reset its state)."""
+    return refuse(solver, tooth, "FINITE", f"MuJoCo reported {log.first()!r}")
+
+
+def failure(params: JawParams, tooth: str, solver: str, activation: np.ndarray, detail: str,
+            log: WarningLog) -> NotSettledError:
+    """:func:`diagnose`; if that finds no limit but MuJoCo warned, the warning (FINITE)."""
+    found = diagnose(params, tooth, solver, activation, detail)
+    if log and "(CONVERGENCE in" in str(found):
+        return mujoco_refusal(solver, tooth, log)
+    return found
