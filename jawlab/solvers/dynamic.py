@@ -114,7 +114,7 @@ def stiffness_ratio(stiffness: np.ndarray, mass: np.ndarray) -> float:
 
 def _check_steps(jaw: CompiledJaw, model: mujoco.MjModel, activation: np.ndarray,
                  options: DynamicOptions) -> None:
-    """Refuse a jaw the dynamic solver would need too many steps (or too long) to settle:
+    """Refuse a jaw the dynamic solver would need too many steps to settle:
     the ramp plus, per decade the residual must fall (from the largest load to
     ``force_tol``), the schedule's worst steps per decade."""
     h = float(model.opt.timestep)
@@ -123,11 +123,11 @@ def _check_steps(jaw: CompiledJaw, model: mujoco.MjModel, activation: np.ndarray
                jaw.params.mass * jaw.params.gravity, options.force_tol)
     decades = max(1.0, np.log10(load / options.force_tol))
     steps = options.ramp_time / h + jaw.cache["dynamic_steps"] * decades
-    if not (steps <= domain.DYNAMIC_MAX_STEPS and steps * h <= options.max_time):
+    if not steps <= domain.DYNAMIC_MAX_STEPS:
         raise domain.refuse(
             "dynamic", jaw.tooth, "DYNAMIC_MAX_STEPS",
             f"settling would take about {steps:.3g} steps of {h:.3g} s (at most "
-            f"{domain.DYNAMIC_MAX_STEPS:g} steps and max_time {options.max_time} s)")
+            f"{domain.DYNAMIC_MAX_STEPS:g})")
 
 
 def step_map(stiffness: np.ndarray, mass: np.ndarray, damping: np.ndarray,
