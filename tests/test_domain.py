@@ -12,6 +12,7 @@ import pytest
 
 from jawlab import cli
 from jawlab.errors import NotSettledError, ParameterError
+from jawlab.model.compiled import rotvec_to_quat
 from jawlab.model.params import MUSCLE_NAMES
 from jawlab.model.patterns import activations
 from jawlab.solvers import domain, solve_cases_now
@@ -262,3 +263,32 @@ def test_fuzz_wide(params):
     for solver in SOLVERS:
         assert tally[solver].get("solved", 0) > 0, tally
         assert len(tally[solver]) > 1, tally  # some refused, too
+
+
+def test_batched_balance_equals_the_plain_one_and_its_jacobian_the_differences():
+    """The analytic numpy balance the domain checks with (many cases at once) against the
+    plain numpy balance and its central differences, off equilibrium and rotated."""
+    from jawlab.model.compiled import quat_to_mat
+    from jawlab.model.params import default_params
+    from jawlab.solvers.balance import geometry, wrench_and_stiffness
+
+    base = default_params()
+    cases = [(base, "M1"), (base.replace(**{"tmj.stiffness": 3e4}), "I1")]
+    rng = np.random.default_rng(7)
+    qpos = np.stack([np.column_stack([
+        p.centre_of_mass + rng.normal(0, 3e-3, (len(ROWS), 3)),
+        rotvec_to_quat(rng.normal(0, 0.1, (len(ROWS), 3)))]) for p, _ in cases])
+    force, moment, jac = wrench_and_stiffness(geometry(cases), qpos, ROWS)
+    for i, (p, tooth) in enumerate(cases):
+        f, m = net_wrench(p, tooth, qpos[i], ROWS)
+        np.testing.assert_allclose(force[i], f, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(moment[i], m, rtol=0, atol=1e-10)
+        # World-frame rotations here, body-frame in the differences: T maps one to the other.
+        t = np.zeros((len(ROWS), 6, 6))
+        t[:, :3, :3] = np.eye(3)
+        t[:, 3:, 3:] = quat_to_mat(qpos[i, :, 3:7])
+        scale = np.diag([1, 1, 1, 1 / domain.LEVER_ARM, 1 / domain.LEVER_ARM,
+                         1 / domain.LEVER_ARM])
+        analytic = -(scale @ (jac[i] @ t) @ scale)
+        fd = domain.tangent_stiffness_fd(p, tooth, qpos[i], ROWS)
+        assert np.abs(analytic - fd).max() <= 1e-6 * np.abs(fd).max()

@@ -45,9 +45,9 @@ At the returned equilibrium
     fifth of the agreement the solvers are held to.
 ``MIN_CONDITIONING``
     The tangent stiffness at the equilibrium (the derivative of the net force and
-    moment with respect to the pose, by central differences of the same numpy
-    balance, rotations and moments scaled by a 5 cm lever arm so every entry is in
-    N/m) has its smallest singular value no smaller than this fraction of its
+    moment with respect to the pose, written out analytically in the same numpy
+    balance and checked against its finite differences, rotations and moments scaled
+    by a 5 cm lever arm so every entry is in N/m) has its smallest singular value no smaller than this fraction of its
     largest.  A (nearly) singular stiffness means the pose is not determined by
     the forces: a direction the springs do not hold, or muscles whose turning
     pull cancels the springs.  Displacements and forces there are rounding noise.
@@ -81,7 +81,7 @@ import numpy as np
 from jawlab.errors import NotSettledError, ParameterError
 from jawlab.model.compiled import integrate_free, quat_to_mat, quat_to_rotvec
 from jawlab.model.params import MUSCLE_NAMES, JawParams, mirror
-from jawlab.solvers.balance import net_wrench
+from jawlab.solvers.balance import geometry, net_wrench, wrench_and_stiffness
 from jawlab.solvers.checks import MAX_ROTATION
 
 __all__ = [
@@ -206,6 +206,11 @@ def check_parameters(params: JawParams, tooth: str, solver: str) -> None:
 
 
 # ------------------------------------------------------------- at the equilibrium
+_SCALE = np.diag([1.0, 1.0, 1.0, 1 / LEVER_ARM, 1 / LEVER_ARM, 1 / LEVER_ARM])
+#: Cases checked together (bounds the temporary arrays: cases x rows x 11 points x 3 x 3).
+_CHUNK = 32
+
+
 def _scaled_wrench(params, tooth, qpos, activation) -> np.ndarray:
     force, moment = net_wrench(params, tooth, qpos, activation)
     return np.concatenate([force, moment / LEVER_ARM], axis=1)
@@ -214,7 +219,17 @@ def _scaled_wrench(params, tooth, qpos, activation) -> np.ndarray:
 def tangent_stiffness(params: JawParams, tooth: str, qpos: np.ndarray,
                       activation: np.ndarray) -> np.ndarray:
     """``-d(force, moment / L)/d(translation, L rotation)`` (n, 6, 6) in N/m at poses
-    ``qpos`` (n, 7), by central differences of the numpy balance (``L`` = :data:`LEVER_ARM`)."""
+    ``qpos`` (n, 7), analytic (:func:`jawlab.solvers.balance.wrench_and_stiffness`;
+    rotations in the world frame, ``L`` = :data:`LEVER_ARM`)."""
+    _, _, jac = wrench_and_stiffness(geometry([(params, tooth)]), qpos[None], activation)
+    return -(_SCALE @ jac[0] @ _SCALE)
+
+
+def tangent_stiffness_fd(params: JawParams, tooth: str, qpos: np.ndarray,
+                         activation: np.ndarray) -> np.ndarray:
+    """The same by central differences of :func:`jawlab.solvers.balance.net_wrench`, with
+    rotations in the body frame (MuJoCo's): a check of the analytic one (the two differ by
+    an orthogonal change of the rotation coordinates, which keeps the singular values)."""
     n = qpos.shape[0]
     eps = 1e-7  # m, and m of arc at the lever arm
     jac = np.empty((n, 6, 6))
@@ -236,72 +251,97 @@ def conditioning(stiffness: np.ndarray) -> np.ndarray:
     return np.where(good & (s[..., 0] > 0), ratio, 0.0)
 
 
-def _load_scale(params: JawParams, activation: np.ndarray) -> np.ndarray:
-    """The largest force (N) in each row: a muscle, the weight, or a spring stretched by
-    :data:`MAX_REACH`."""
-    forces = np.array([params.max_force(m) for m in MUSCLE_NAMES for _ in (0, 1)])
-    spring = max(params.tmj_stiffness, params.food_stiffness) * MAX_REACH
-    return np.maximum((activation * forces).max(axis=1, initial=0.0),
-                      max(params.mass * params.gravity, spring))
+def _load_scale(geom: dict[str, np.ndarray], activation: np.ndarray) -> np.ndarray:
+    """The largest force (N) in each case and row (m, n): a muscle, the weight, or a spring
+    stretched by :data:`MAX_REACH`."""
+    pull = (activation[None] * geom["fmax"][:, None]).max(axis=2, initial=0.0)
+    floor = np.maximum(geom["weight"], geom["stiffness"].max(axis=1) * MAX_REACH)
+    return np.maximum(pull, floor[:, None])
 
 
-def _point_displacements(params: JawParams, tooth: str, qpos: np.ndarray) -> dict[str, np.ndarray]:
-    com0 = params.centre_of_mass
-    rot = quat_to_mat(qpos[:, 3:7])
-    out = {}
-    for key, p0 in (("left condyle", params.tmj_left), ("right condyle", mirror(params.tmj_left)),
-                    ("bite point", params.tooth(tooth))):
-        moved = qpos[:, :3] + np.einsum("nij,j->ni", rot, p0 - com0)
-        out[key] = np.linalg.norm(moved - p0, axis=1)
+_POINTS = {"left condyle": 8, "right condyle": 9, "bite point": 10}
+
+
+def _masks(geom, activation, qpos, forces, rotation) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """For cases (m) x rows (n): per limit, (crossed (m, n), the measure (m, n))."""
+    finite = np.all(np.isfinite(qpos), axis=-1)
+    for f in forces:
+        finite &= np.all(np.isfinite(f), axis=-1)
+    out = {"FINITE": (~finite, finite.astype(float))}
+    safe = np.where(finite[..., None], qpos, np.r_[0.0, 0, 0, 1, 0, 0, 0])
+    if rotation is None:
+        rotation = quat_to_rotvec(safe[..., 3:7])
+    angle = np.linalg.norm(np.where(finite[..., None], rotation, 0.0), axis=-1)
+    out["MAX_ROTATION"] = (angle > MAX_ROTATION, angle)
+    force, moment, jac = wrench_and_stiffness(geom, safe, activation)
+    rot = quat_to_mat(safe[..., 3:7])
+    c0 = geom["c0"][:, None]
+    for key, j in _POINTS.items():
+        r0 = geom["r0"][:, j]
+        moved = safe[..., :3] + np.einsum("mnij,mj->mni", rot, r0)
+        d = np.linalg.norm(moved - (c0 + r0[:, None]), axis=-1)
+        out[f"MAX_DISPLACEMENT:{key}"] = (d > MAX_DISPLACEMENT, d)
+    rounding = RESIDUAL_ROUNDING * _load_scale(geom, activation)
+    fres = np.abs(force).max(axis=-1)
+    mres = np.abs(moment).max(axis=-1)
+    out["MAX_RESIDUAL_FORCE"] = (fres > MAX_RESIDUAL_FORCE + rounding, fres)
+    out["MAX_RESIDUAL_MOMENT"] = (mres > MAX_RESIDUAL_MOMENT + rounding * LEVER_ARM, mres)
+    ratio = conditioning(-(_SCALE @ jac @ _SCALE))
+    out["MIN_CONDITIONING"] = (ratio < MIN_CONDITIONING, ratio)
     return out
+
+
+def _detail(limit: str, value: float, activation_row: np.ndarray) -> tuple[str, str]:
+    row = f"activation {np.round(activation_row, 3).tolist()}"
+    if limit == "FINITE":
+        return limit, f"a non-finite force or pose for {row}"
+    if limit == "MAX_ROTATION":
+        return limit, (f"implausible equilibrium: mandible rotated {value:.2f} rad (at most "
+                       f"{MAX_ROTATION}) for {row}")
+    if limit.startswith("MAX_DISPLACEMENT:"):
+        key = limit.split(":", 1)[1]
+        return "MAX_DISPLACEMENT", (f"{key} displaced {_cm(value)} (at most "
+                                    f"{_cm(MAX_DISPLACEMENT)}) for {row}")
+    if limit == "MAX_RESIDUAL_FORCE":
+        return limit, (f"net force {value:.3g} N at the returned pose (at most "
+                       f"{MAX_RESIDUAL_FORCE} N) for {row}")
+    if limit == "MAX_RESIDUAL_MOMENT":
+        return limit, (f"net moment {value:.3g} N m at the returned pose (at most "
+                       f"{MAX_RESIDUAL_MOMENT} N m) for {row}")
+    return limit, (f"tangent stiffness nearly singular (smallest/largest singular value "
+                   f"{value:.2g}, at least {MIN_CONDITIONING:g}) for {row}")
+
+
+def violations(cases: Sequence[tuple[JawParams, str]], activation: np.ndarray,
+               qpos: np.ndarray, forces: Sequence[np.ndarray] = (),
+               rotation: np.ndarray | None = None) -> tuple[int, str, str] | None:
+    """The first case (in order) whose equilibria cross a limit, as (case index, limit,
+    detail), or None: ``qpos`` (m, n, 7) poses of the m cases for the n activation rows,
+    ``forces`` reported forces (m, n, 3) each, ``rotation`` (m, n, 3) rotation vectors.
+    For each case the limits are tried in the order of the module's docstring; all the
+    cases are checked together, in chunks."""
+    activation = np.asarray(activation, dtype=float)
+    for start in range(0, len(cases), _CHUNK):
+        sl = slice(start, min(start + _CHUNK, len(cases)))
+        geom = geometry(cases[sl])
+        masks = _masks(geom, activation, qpos[sl], [f[sl] for f in forces],
+                       None if rotation is None else rotation[sl])
+        for i in range(sl.stop - sl.start):
+            for limit, (crossed, measure) in masks.items():
+                if crossed[i].any():
+                    k = int(np.argmax(crossed[i]))
+                    return (start + i, *_detail(limit, float(measure[i, k]), activation[k]))
+    return None
 
 
 def violation(params: JawParams, tooth: str, activation: np.ndarray, qpos: np.ndarray,
               forces: Sequence[np.ndarray] = (), rotation: np.ndarray | None = None,
               ) -> tuple[str, str] | None:
-    """The first limit the equilibria (poses ``qpos`` (n, 7), reported ``forces``)
-    cross, as (limit, detail), or None if every row is inside the domain."""
-    def row(k: int) -> str:
-        return f"activation {np.round(activation[k], 3).tolist()}"
-
-    finite = np.all(np.isfinite(qpos), axis=1)
-    for f in forces:
-        finite &= np.all(np.isfinite(f), axis=1)
-    if not finite.all():
-        return "FINITE", f"a non-finite force or pose for {row(int(np.argmin(finite)))}"
-    if rotation is None:
-        rotation = quat_to_rotvec(qpos[:, 3:7])
-    angle = np.linalg.norm(rotation, axis=1)
-    if angle.size and angle.max() > MAX_ROTATION:
-        k = int(np.argmax(angle))
-        return "MAX_ROTATION", (f"implausible equilibrium: mandible rotated {angle[k]:.2f} rad (at most {MAX_ROTATION}) "
-                                f"for {row(k)}")
-    for key, d in _point_displacements(params, tooth, qpos).items():
-        if d.size and d.max() > MAX_DISPLACEMENT:
-            k = int(np.argmax(d))
-            return "MAX_DISPLACEMENT", (f"{key} displaced {_cm(d[k])} (at most "
-                                        f"{_cm(MAX_DISPLACEMENT)}) for {row(k)}")
-    force, moment = net_wrench(params, tooth, qpos, activation)
-    rounding = RESIDUAL_ROUNDING * _load_scale(params, activation)
-    fres = np.abs(force).max(axis=1, initial=0.0)
-    mres = np.abs(moment).max(axis=1, initial=0.0)
-    bad_f = fres > MAX_RESIDUAL_FORCE + rounding
-    if bad_f.any():
-        k = int(np.argmax(bad_f))
-        return "MAX_RESIDUAL_FORCE", (f"net force {fres[k]:.3g} N at the returned pose "
-                                      f"(at most {MAX_RESIDUAL_FORCE} N) for {row(k)}")
-    bad_m = mres > MAX_RESIDUAL_MOMENT + rounding * LEVER_ARM
-    if bad_m.any():
-        k = int(np.argmax(bad_m))
-        return "MAX_RESIDUAL_MOMENT", (f"net moment {mres[k]:.3g} N m at the returned pose "
-                                       f"(at most {MAX_RESIDUAL_MOMENT} N m) for {row(k)}")
-    ratio = conditioning(tangent_stiffness(params, tooth, qpos, activation))
-    if ratio.size and ratio.min() < MIN_CONDITIONING:
-        k = int(np.argmin(ratio))
-        return "MIN_CONDITIONING", (f"tangent stiffness nearly singular (smallest/largest "
-                                    f"singular value {ratio[k]:.2g}, at least "
-                                    f"{MIN_CONDITIONING:g}) for {row(k)}")
-    return None
+    """The first limit the equilibria of one case (poses ``qpos`` (n, 7), reported
+    ``forces``) cross, as (limit, detail), or None if every row is inside the domain."""
+    found = violations([(params, tooth)], activation, qpos[None], [f[None] for f in forces],
+                       None if rotation is None else rotation[None])
+    return None if found is None else found[1:]
 
 
 def check_equilibria(params: JawParams, tooth: str, solver: str, activation: np.ndarray,
@@ -311,6 +351,17 @@ def check_equilibria(params: JawParams, tooth: str, solver: str, activation: np.
     found = violation(params, tooth, activation, qpos, forces, rotation)
     if found is not None:
         raise refuse(solver, tooth, *found)
+
+
+def check_equilibria_many(cases: Sequence[tuple[JawParams, str]], solver: str,
+                          activation: np.ndarray, qpos: np.ndarray,
+                          forces: Sequence[np.ndarray] = (),
+                          rotation: np.ndarray | None = None) -> None:
+    """:func:`check_equilibria` for many cases at once (arrays (m, n, ...))."""
+    found = violations(cases, activation, qpos, forces, rotation)
+    if found is not None:
+        i, limit, detail = found
+        raise refuse(solver, cases[i][1], limit, detail)
 
 
 # ------------------------------------------------------------ when a solve fails

@@ -117,13 +117,14 @@ def _solve_kernel(prepared, activation, *, threads=None, options=None):
                                       detail) from None
         raise exc
     com = packed[:, kernel.LAYOUT["mandible.centre_of_mass"]]
+    qpos_all = np.concatenate([com[:, None] + out["translation"],
+                               rotvec_to_quat(out["rotation"])], axis=2)
+    domain.check_equilibria_many([(c.params, c.tooth) for c in prepared], "kernel", activation,
+                                 qpos_all, (out["food"], out["tmj_left"], out["tmj_right"]),
+                                 out["rotation"])
     result = []
     for i, case in enumerate(prepared):
-        qpos = np.concatenate([com[i] + out["translation"][i], rotvec_to_quat(out["rotation"][i])],
-                              axis=1)
-        forces = (out["food"][i], out["tmj_left"][i], out["tmj_right"][i])
-        domain.check_equilibria(case.params, case.tooth, "kernel", activation, qpos, forces,
-                                out["rotation"][i])
+        qpos = qpos_all[i]
         result.append(Equilibria(
             tooth=case.tooth, solver="kernel", activation=activation, food=out["food"][i],
             tmj_left=out["tmj_left"][i], tmj_right=out["tmj_right"][i], qpos=qpos,
