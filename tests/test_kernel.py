@@ -247,10 +247,13 @@ def test_fast_jacobian_equals_reference_jacobian(params):
         g_ref, jac_ref = kernel._wrench_at(p, act, t, q)
         rot = np.empty(9)
         kernel._quat_to_mat(q, rot)
+        lanes = np.empty(kernel._N_LANES)
+        kernel._lanes_init(geom, lanes)
+        kernel._lanes_act(lanes, act)
         g, jac = np.empty(6), np.empty((6, 7))
-        kernel._wrench_jac(geom, act, t, rot, g, jac)
+        kernel._wrench_jac(geom, lanes, t, rot, g, jac)
         g_only = np.empty(6)
-        kernel._wrench_only(geom, act, t, rot, g_only)
+        kernel._wrench_only(geom, lanes, t, rot, g_only)
         scale = np.abs(jac_ref).max()
         np.testing.assert_allclose(jac[:, :6], jac_ref, rtol=0, atol=1e-12 * scale)
         np.testing.assert_allclose(g, g_ref, rtol=0, atol=1e-12 * np.abs(g_ref).max())
@@ -302,11 +305,13 @@ def test_turned_over_root_is_refused(params):
     t, q, rot = np.empty(3), np.empty(4), np.empty(9)
     g, jac, dx = np.empty(6), np.empty((6, 7)), np.empty(6)
     perm = np.empty(6, dtype=np.int64)
+    lanes = np.empty(kernel._N_LANES)
+    kernel._lanes_init(geom, lanes)
     refused = 0
     for row in act:
         for reference in (False, True):
-            status = kernel._case(geom, lin.reshape(kernel._N_LIN, 42), row, kernel.MAX_ITER,
-                                  reference, t, q, rot, g, jac, perm, dx)
+            status = kernel._case(geom, lin.reshape(kernel._N_LIN, 42), lanes, row,
+                                  kernel.MAX_ITER, reference, t, q, rot, g, jac, perm, dx)
             angle = 2 * np.arccos(min(1.0, abs(q[0])))
             if status >= 0:
                 assert angle <= kernel.MAX_ROTATION

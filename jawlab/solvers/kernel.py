@@ -44,7 +44,11 @@ with the exact Jacobian at the prediction; further steps are chord steps that re
 its LU factorisation, evaluating only the wrench, for as long as each shrinks the
 step at least :data:`_CHORD_RATIO`-fold, and take a fresh exact Jacobian where one
 does not.  The rotation is updated by ``q <- normalise(q + (0, dtheta/2) q)``, a
-rotation by ``dtheta`` to first order, which is all Newton's method needs.
+rotation by ``dtheta`` to first order, which is all Newton's method needs.  The
+wrench and Jacobian evaluations treat the eight muscles as one branch-free map over
+eight lanes (structure of arrays in one per-set scratch vector, an idle muscle being
+a zero force), which LLVM vectorises, and sum the lanes in a fixed order; the
+activation-weighted sum of the linear parts is likewise one branch-free map.
 
 The result is exact in the same sense as plain Newton's: the Jacobian only steers
 the iteration, while convergence is still judged on the true net wrench (force
@@ -101,6 +105,7 @@ _COM, _MASS, _GRAVITY, _K_TMJ, _K_FOOD, _TMJ, _BITE, _MUSCLES = 0, 3, 4, 5, 6, 7
 _MUSCLE_STRIDE = 7  # max_force, origin (3), insertion (3)
 N_MUSCLES = len(MUSCLE_NAMES)
 N_ACTUATORS = len(ACTUATORS)
+assert N_ACTUATORS == 8  # the fast path unrolls over the eight actuators
 N_PACKED = _MUSCLES + _MUSCLE_STRIDE * N_MUSCLES
 
 
@@ -545,24 +550,72 @@ def _spring_kinematics(geom, k, tx, ty, tz, rot):
             -stiff * (tz + rz - z0), stiff)
 
 
-@njit(cache=True, fastmath=_FAST)
-def _wrench_only(geom, act, t, rot, g):
-    """Net wrench at ``(t, rot)`` into ``g`` (the physics of :func:`_wrench`)."""
+_VEC = {"cache": True, "fastmath": _FAST, "error_model": "numpy"}
+# Lanes: the fast path's per-set scratch, rows of 8 (one lane per actuator) in one
+# flat array, so that the per-muscle loops are maps over lanes with constant offsets
+# (no aliasing to check) that LLVM vectorises.  Rows: lever arms x, y, z and origins
+# x, y, z at the unloaded pose, max force, this case's force (activation x max force),
+# then the per-lane terms summed by _wrench_only and _wrench_jac.
+_L_R0, _L_ORIGIN, _L_FMAX, _L_FORCE, _L_TERMS = 0, 24, 48, 56, 64
+_N_TERMS = 41  # wrench (6) and Jacobian (35) terms per lane
+_N_LANES = _L_TERMS + 8 * _N_TERMS
+
+
+@njit(**_VEC)
+def _lanes_init(geom, lanes):
+    """The geometry rows of ``lanes`` (_N_LANES,) from this set's ``geom``."""
+    for k in range(N_ACTUATORS):
+        for j in range(3):
+            lanes[_L_R0 + 8 * j + k] = geom[_G_R0 + 3 * k + j]
+            lanes[_L_ORIGIN + 8 * j + k] = geom[_G_ORIGIN + 3 * k + j]
+        lanes[_L_FMAX + k] = geom[_G_FORCE + k]
+
+
+@njit(**_VEC)
+def _lanes_act(lanes, act):
+    """This case's muscle forces (N) into ``lanes``."""
+    for k in range(N_ACTUATORS):
+        lanes[_L_FORCE + k] = act[k] * lanes[_L_FMAX + k]
+
+
+@njit(**_VEC)
+def _lanes_sum(lanes, row):
+    """Sum of the eight lanes of term ``row``, as a fixed tree (4 + 4, 2 + 2, 1 + 1)."""
+    b = _L_TERMS + 8 * row
+    for k in range(4):
+        lanes[b + k] += lanes[b + k + 4]
+    return (lanes[b] + lanes[b + 2]) + (lanes[b + 1] + lanes[b + 3])
+
+
+@njit(**_VEC)
+def _wrench_only(geom, lanes, t, rot, g):
+    """Net wrench at ``(t, rot)`` into ``g`` (the physics of :func:`_wrench`), the
+    eight muscles as one branch-free map over lanes (an idle muscle has zero force),
+    then summed lane by lane in a fixed order.  ``lanes`` from :func:`_lanes_init`
+    and :func:`_lanes_act`."""
     tx, ty, tz = t[0], t[1], t[2]
     cx, cy, cz = geom[_G_COM] + tx, geom[_G_COM + 1] + ty, geom[_G_COM + 2] + tz
-    fx, fy, fz = 0.0, -geom[_G_WEIGHT], 0.0
-    mx, my, mz = 0.0, 0.0, 0.0
+    r0, r1, r2, r3, r4, r5, r6, r7, r8 = (rot[0], rot[1], rot[2], rot[3], rot[4], rot[5],
+                                          rot[6], rot[7], rot[8])
     for k in range(N_ACTUATORS):
-        if act[k] == 0.0:
-            continue
-        rx, ry, rz, ux, uy, uz, force, _ = _muscle_kinematics(geom, act, k, cx, cy, cz, rot)
-        px, py, pz = force * ux, force * uy, force * uz
-        fx += px
-        fy += py
-        fz += pz
-        mx += ry * pz - rz * py
-        my += rz * px - rx * pz
-        mz += rx * py - ry * px
+        x0, y0, z0 = lanes[_L_R0 + k], lanes[_L_R0 + 8 + k], lanes[_L_R0 + 16 + k]
+        rx = r0 * x0 + r1 * y0 + r2 * z0
+        ry = r3 * x0 + r4 * y0 + r5 * z0
+        rz = r6 * x0 + r7 * y0 + r8 * z0
+        dx = lanes[_L_ORIGIN + k] - (cx + rx)
+        dy = lanes[_L_ORIGIN + 8 + k] - (cy + ry)
+        dz = lanes[_L_ORIGIN + 16 + k] - (cz + rz)
+        scale = lanes[_L_FORCE + k] / np.sqrt(dx * dx + dy * dy + dz * dz)
+        px, py, pz = scale * dx, scale * dy, scale * dz
+        lanes[_L_TERMS + k] = px
+        lanes[_L_TERMS + 8 + k] = py
+        lanes[_L_TERMS + 16 + k] = pz
+        lanes[_L_TERMS + 24 + k] = ry * pz - rz * py
+        lanes[_L_TERMS + 32 + k] = rz * px - rx * pz
+        lanes[_L_TERMS + 40 + k] = rx * py - ry * px
+    fx, fy, fz = _lanes_sum(lanes, 0), _lanes_sum(lanes, 1), _lanes_sum(lanes, 2)
+    mx, my, mz = _lanes_sum(lanes, 3), _lanes_sum(lanes, 4), _lanes_sum(lanes, 5)
+    fy -= geom[_G_WEIGHT]
     for k in range(N_ACTUATORS, _N_POINTS):
         rx, ry, rz, px, py, pz, _ = _spring_kinematics(geom, k, tx, ty, tz, rot)
         fx += px
@@ -588,78 +641,90 @@ def _retract(q, vx, vy, vz):
     q[0], q[1], q[2], q[3] = w * inv, x * inv, y * inv, z * inv
 
 
-@njit(cache=True, fastmath=_FAST)
-def _wrench_jac(geom, act, t, rot, g, jac):
+@njit(**_VEC)
+def _wrench_jac(geom, lanes, t, rot, g, jac):
     """Net wrench and its Jacobian at ``(t, rot)``, equal to :func:`_wrench` with
     ``want_jac`` to rounding, but accumulated as sums of a few outer products: per
     point ``dF/dt = -alpha (I - u u^T)``, ``dF/dtheta = alpha (S_r + u w^T)``,
-    ``dM/dtheta = r F^T - (F.r) I + alpha (r r^T - (r.r) I + w w^T)``, ``w = r x u``."""
+    ``dM/dtheta = r F^T - (F.r) I + alpha (r r^T - (r.r) I + w w^T)``, ``w = r x u``.
+    The muscles' terms are a branch-free map over lanes, summed as in
+    :func:`_wrench_only`."""
     tx, ty, tz = t[0], t[1], t[2]
     cx, cy, cz = geom[_G_COM] + tx, geom[_G_COM + 1] + ty, geom[_G_COM + 2] + tz
-    fx, fy, fz = 0.0, -geom[_G_WEIGHT], 0.0
-    mx, my, mz = 0.0, 0.0, 0.0
-    s_a = 0.0  # sum alpha
-    arx, ary, arz = 0.0, 0.0, 0.0  # sum alpha r
-    # sum alpha u u^T (symmetric)
-    uu00, uu01, uu02, uu11, uu12, uu22 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    # sum alpha u w^T
-    uw00, uw01, uw02, uw10, uw11, uw12, uw20, uw21, uw22 = (0.0,) * 9
-    # sum r F^T
-    rf00, rf01, rf02, rf10, rf11, rf12, rf20, rf21, rf22 = (0.0,) * 9
-    # sum alpha (r r^T + w w^T) (symmetric) and the diagonal sum F.r + alpha r.r
-    rr00, rr01, rr02, rr11, rr12, rr22 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    diag = 0.0
+    r0, r1, r2, r3, r4, r5, r6, r7, r8 = (rot[0], rot[1], rot[2], rot[3], rot[4], rot[5],
+                                          rot[6], rot[7], rot[8])
     for k in range(N_ACTUATORS):
-        if act[k] == 0.0:
-            continue
-        rx, ry, rz, ux, uy, uz, force, alpha = _muscle_kinematics(geom, act, k, cx, cy, cz,
-                                                                  rot)
-        px, py, pz = force * ux, force * uy, force * uz
-        fx += px
-        fy += py
-        fz += pz
-        mx += ry * pz - rz * py
-        my += rz * px - rx * pz
-        mz += rx * py - ry * px
+        x0, y0, z0 = lanes[_L_R0 + k], lanes[_L_R0 + 8 + k], lanes[_L_R0 + 16 + k]
+        rx = r0 * x0 + r1 * y0 + r2 * z0
+        ry = r3 * x0 + r4 * y0 + r5 * z0
+        rz = r6 * x0 + r7 * y0 + r8 * z0
+        dx = lanes[_L_ORIGIN + k] - (cx + rx)
+        dy = lanes[_L_ORIGIN + 8 + k] - (cy + ry)
+        dz = lanes[_L_ORIGIN + 16 + k] - (cz + rz)
+        inv_length = 1.0 / np.sqrt(dx * dx + dy * dy + dz * dz)
+        alpha = lanes[_L_FORCE + k] * inv_length  # force / length
+        ux, uy, uz = dx * inv_length, dy * inv_length, dz * inv_length
+        px, py, pz = alpha * dx, alpha * dy, alpha * dz
         wx, wy, wz = ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux
         aux, auy, auz = alpha * ux, alpha * uy, alpha * uz
         awx, awy, awz = alpha * wx, alpha * wy, alpha * wz
-        s_a += alpha
-        arx += alpha * rx
-        ary += alpha * ry
-        arz += alpha * rz
-        uu00 += aux * ux
-        uu01 += aux * uy
-        uu02 += aux * uz
-        uu11 += auy * uy
-        uu12 += auy * uz
-        uu22 += auz * uz
-        uw00 += aux * wx
-        uw01 += aux * wy
-        uw02 += aux * wz
-        uw10 += auy * wx
-        uw11 += auy * wy
-        uw12 += auy * wz
-        uw20 += auz * wx
-        uw21 += auz * wy
-        uw22 += auz * wz
-        rf00 += rx * px
-        rf01 += rx * py
-        rf02 += rx * pz
-        rf10 += ry * px
-        rf11 += ry * py
-        rf12 += ry * pz
-        rf20 += rz * px
-        rf21 += rz * py
-        rf22 += rz * pz
         arx_, ary_, arz_ = alpha * rx, alpha * ry, alpha * rz
-        rr00 += arx_ * rx + awx * wx
-        rr01 += arx_ * ry + awx * wy
-        rr02 += arx_ * rz + awx * wz
-        rr11 += ary_ * ry + awy * wy
-        rr12 += ary_ * rz + awy * wz
-        rr22 += arz_ * rz + awz * wz
-        diag += px * rx + py * ry + pz * rz + arx_ * rx + ary_ * ry + arz_ * rz
+        lanes[_L_TERMS + 0 + k] = px  # fx
+        lanes[_L_TERMS + 8 + k] = py  # fy
+        lanes[_L_TERMS + 16 + k] = pz  # fz
+        lanes[_L_TERMS + 24 + k] = ry * pz - rz * py  # mx
+        lanes[_L_TERMS + 32 + k] = rz * px - rx * pz  # my
+        lanes[_L_TERMS + 40 + k] = rx * py - ry * px  # mz
+        lanes[_L_TERMS + 48 + k] = alpha  # s_a
+        lanes[_L_TERMS + 56 + k] = arx_  # arx
+        lanes[_L_TERMS + 64 + k] = ary_  # ary
+        lanes[_L_TERMS + 72 + k] = arz_  # arz
+        lanes[_L_TERMS + 80 + k] = aux * ux  # uu00
+        lanes[_L_TERMS + 88 + k] = aux * uy  # uu01
+        lanes[_L_TERMS + 96 + k] = aux * uz  # uu02
+        lanes[_L_TERMS + 104 + k] = auy * uy  # uu11
+        lanes[_L_TERMS + 112 + k] = auy * uz  # uu12
+        lanes[_L_TERMS + 120 + k] = auz * uz  # uu22
+        lanes[_L_TERMS + 128 + k] = aux * wx  # uw00
+        lanes[_L_TERMS + 136 + k] = aux * wy  # uw01
+        lanes[_L_TERMS + 144 + k] = aux * wz  # uw02
+        lanes[_L_TERMS + 152 + k] = auy * wx  # uw10
+        lanes[_L_TERMS + 160 + k] = auy * wy  # uw11
+        lanes[_L_TERMS + 168 + k] = auy * wz  # uw12
+        lanes[_L_TERMS + 176 + k] = auz * wx  # uw20
+        lanes[_L_TERMS + 184 + k] = auz * wy  # uw21
+        lanes[_L_TERMS + 192 + k] = auz * wz  # uw22
+        lanes[_L_TERMS + 200 + k] = rx * px  # rf00
+        lanes[_L_TERMS + 208 + k] = rx * py  # rf01
+        lanes[_L_TERMS + 216 + k] = rx * pz  # rf02
+        lanes[_L_TERMS + 224 + k] = ry * px  # rf10
+        lanes[_L_TERMS + 232 + k] = ry * py  # rf11
+        lanes[_L_TERMS + 240 + k] = ry * pz  # rf12
+        lanes[_L_TERMS + 248 + k] = rz * px  # rf20
+        lanes[_L_TERMS + 256 + k] = rz * py  # rf21
+        lanes[_L_TERMS + 264 + k] = rz * pz  # rf22
+        lanes[_L_TERMS + 272 + k] = arx_ * rx + awx * wx  # rr00
+        lanes[_L_TERMS + 280 + k] = arx_ * ry + awx * wy  # rr01
+        lanes[_L_TERMS + 288 + k] = arx_ * rz + awx * wz  # rr02
+        lanes[_L_TERMS + 296 + k] = ary_ * ry + awy * wy  # rr11
+        lanes[_L_TERMS + 304 + k] = ary_ * rz + awy * wz  # rr12
+        lanes[_L_TERMS + 312 + k] = arz_ * rz + awz * wz  # rr22
+        lanes[_L_TERMS + 320 + k] = px * rx + py * ry + pz * rz + arx_ * rx + ary_ * ry + arz_ * rz
+    # sums over the muscles: wrench; sum alpha; sum alpha r; sum alpha u u^T
+    # (symmetric); sum alpha u w^T; sum r F^T; sum alpha (r r^T + w w^T) (symmetric)
+    # and the diagonal sum F.r + alpha r.r
+    fx, fy, fz, mx = _lanes_sum(lanes, 0), _lanes_sum(lanes, 1), _lanes_sum(lanes, 2), _lanes_sum(lanes, 3)
+    my, mz, s_a, arx = _lanes_sum(lanes, 4), _lanes_sum(lanes, 5), _lanes_sum(lanes, 6), _lanes_sum(lanes, 7)
+    ary, arz, uu00, uu01 = _lanes_sum(lanes, 8), _lanes_sum(lanes, 9), _lanes_sum(lanes, 10), _lanes_sum(lanes, 11)
+    uu02, uu11, uu12, uu22 = _lanes_sum(lanes, 12), _lanes_sum(lanes, 13), _lanes_sum(lanes, 14), _lanes_sum(lanes, 15)
+    uw00, uw01, uw02, uw10 = _lanes_sum(lanes, 16), _lanes_sum(lanes, 17), _lanes_sum(lanes, 18), _lanes_sum(lanes, 19)
+    uw11, uw12, uw20, uw21 = _lanes_sum(lanes, 20), _lanes_sum(lanes, 21), _lanes_sum(lanes, 22), _lanes_sum(lanes, 23)
+    uw22, rf00, rf01, rf02 = _lanes_sum(lanes, 24), _lanes_sum(lanes, 25), _lanes_sum(lanes, 26), _lanes_sum(lanes, 27)
+    rf10, rf11, rf12, rf20 = _lanes_sum(lanes, 28), _lanes_sum(lanes, 29), _lanes_sum(lanes, 30), _lanes_sum(lanes, 31)
+    rf21, rf22, rr00, rr01 = _lanes_sum(lanes, 32), _lanes_sum(lanes, 33), _lanes_sum(lanes, 34), _lanes_sum(lanes, 35)
+    rr02, rr11, rr12, rr22 = _lanes_sum(lanes, 36), _lanes_sum(lanes, 37), _lanes_sum(lanes, 38), _lanes_sum(lanes, 39)
+    diag = _lanes_sum(lanes, 40)
+    fy -= geom[_G_WEIGHT]
     for k in range(N_ACTUATORS, _N_POINTS):
         rx, ry, rz, px, py, pz, stiff = _spring_kinematics(geom, k, tx, ty, tz, rot)
         fx += px
@@ -707,8 +772,20 @@ def _wrench_jac(geom, act, t, rot, g, jac):
     jac[5, 3], jac[5, 4], jac[5, 5] = rf20 + rr02, rf21 + rr12, rf22 + rr22 - diag
 
 
+@njit(cache=True, fastmath=_FAST)
+def _assemble(lin, act, flat):
+    """``flat = lin[0] + sum_k act[k] lin[1 + k]``, term by term in muscle order, as
+    one branch-free map over the 42 entries (an idle muscle adds an exact zero)."""
+    a0, a1, a2, a3 = act[0], act[1], act[2], act[3]
+    a4, a5, a6, a7 = act[4], act[5], act[6], act[7]
+    for i in range(42):
+        flat[i] = (((((((lin[0, i] + a0 * lin[1, i]) + a1 * lin[2, i]) + a2 * lin[3, i])
+                      + a3 * lin[4, i]) + a4 * lin[5, i]) + a5 * lin[6, i]) + a6 * lin[7, i]
+                   ) + a7 * lin[8, i]
+
+
 @njit(cache=True)
-def _newton(geom, lin, act, max_iter, t, q, rot, g, lu, perm, dx):
+def _newton(geom, lin, lanes, act, max_iter, t, q, rot, g, lu, perm, dx):
     """Equilibrium pose ``(t, q)`` from the unloaded pose; ``rot`` holds R(q) on return.
 
     ``lin`` is this set's :func:`_linearise` (flattened to (9, 42)).  The first step
@@ -725,26 +802,20 @@ def _newton(geom, lin, act, max_iter, t, q, rot, g, lu, perm, dx):
     q[0], q[1], q[2], q[3] = 1.0, 0.0, 0.0, 0.0
     _quat_to_mat(q, rot)
     # J(0, a) | g(0, a) as the per-set linear parts weighted by the activations
-    flat = lu.reshape(42)
-    for i in range(42):
-        flat[i] = lin[0, i]
-    for k in range(N_ACTUATORS):
-        a = act[k]
-        if a != 0.0:
-            for i in range(42):
-                flat[i] += a * lin[1 + k, i]
+    _assemble(lin, act, lu.reshape(42))
     for i in range(6):
         g[i] = lu[i, 6]
     if _settled(g):
         return 0
+    _lanes_act(lanes, act)
     refresh = False
     step = np.inf
     for it in range(max_iter):
         if it > 0:
             if refresh:
-                _wrench_jac(geom, act, t, rot, g, lu)
+                _wrench_jac(geom, lanes, t, rot, g, lu)
             else:
-                _wrench_only(geom, act, t, rot, g)
+                _wrench_only(geom, lanes, t, rot, g)
             if _settled(g):
                 return it if abs(q[0]) >= _COS_HALF_MAX else -1
         # J(0, a) is exact at the unloaded pose: factorise it for the first step
@@ -778,11 +849,11 @@ def _spring_force(geom, t, rot, point, out):
 
 
 @njit(cache=True)
-def _case(geom, lin, act, max_iter, reference, t, q, rot, g, jac, perm, dx):
+def _case(geom, lin, lanes, act, max_iter, reference, t, q, rot, g, jac, perm, dx):
     """One equilibrium by :func:`_newton`, or by :func:`_newton_reference` if asked."""
     if reference:
         return _newton_reference(geom, act, max_iter, t, q, rot, g, jac, dx)
-    return _newton(geom, lin, act, max_iter, t, q, rot, g, jac, perm, dx)
+    return _newton(geom, lin, lanes, act, max_iter, t, q, rot, g, jac, perm, dx)
 
 
 @njit(cache=True)
@@ -793,11 +864,13 @@ def _solve_set(p, activation, max_iter, reference, food, tmj_l, tmj_r, trans, ro
     lin3 = np.empty((_N_LIN, 6, 7))
     _linearise(geom, lin3)
     lin = lin3.reshape((_N_LIN, 42))
+    lanes = np.empty(_N_LANES)
+    _lanes_init(geom, lanes)
     t, q, rot = np.empty(3), np.empty(4), np.empty(9)
     g, jac, dx = np.empty(6), np.empty((6, 7)), np.empty(6)
     perm = np.empty(6, dtype=np.int64)
     for j in range(activation.shape[0]):
-        status[j] = _case(geom, lin, activation[j], max_iter, reference, t, q, rot, g, jac,
+        status[j] = _case(geom, lin, lanes, activation[j], max_iter, reference, t, q, rot, g, jac,
                           perm, dx)
         _spring_force(geom, t, rot, _BITE_POINT, food[j])
         _spring_force(geom, t, rot, _CONDYLE_LEFT, tmj_l[j])
@@ -823,6 +896,8 @@ def _peaks_set(p, activation, max_iter, reference, dir_axis, dir_sign, peaks):
     lin3 = np.empty((_N_LIN, 6, 7))
     _linearise(geom, lin3)
     lin = lin3.reshape((_N_LIN, 42))
+    lanes = np.empty(_N_LANES)
+    _lanes_init(geom, lanes)
     t, q, rot = np.empty(3), np.empty(4), np.empty(9)
     g, jac, dx = np.empty(6), np.empty((6, 7)), np.empty(6)
     perm = np.empty(6, dtype=np.int64)
@@ -833,7 +908,7 @@ def _peaks_set(p, activation, max_iter, reference, dir_axis, dir_sign, peaks):
             peaks[loc, d] = -np.inf
     failures, first = 0, -1
     for j in range(activation.shape[0]):
-        if _case(geom, lin, activation[j], max_iter, reference, t, q, rot, g, jac, perm,
+        if _case(geom, lin, lanes, activation[j], max_iter, reference, t, q, rot, g, jac, perm,
                  dx) < 0:
             failures += 1
             if first < 0:
