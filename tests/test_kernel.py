@@ -320,3 +320,27 @@ def test_turned_over_root_is_refused(params):
     assert refused > 0  # the check has teeth: some roots are turned over
     with pytest.raises(NotSettledError):
         kernel.solve_equilibria(p, act)
+
+
+def test_unpivoted_lu_solves_and_refuses_unfit_pivots():
+    """The fast LU solves a negative definite system; it refuses (so the caller falls
+    back to partial pivoting) a matrix whose pivot is positive or small."""
+    rng = np.random.default_rng(11)
+    m = rng.normal(size=(6, 6))
+    jac = -(m @ m.T + 6 * np.eye(6)) + 0.1 * rng.normal(size=(6, 6))
+    g = rng.normal(size=6)
+    perm, dx = np.empty(6, dtype=np.int64), np.empty(6)
+    for factorise in (kernel._lu6_fast, kernel._lu6):
+        a = np.zeros((6, 7))
+        a[:, :6] = jac
+        assert factorise(a, perm)
+        kernel._lu_step(a, perm, g, dx)
+        np.testing.assert_allclose(jac @ dx, -g, rtol=0, atol=1e-12)
+    for bad in (np.roll(jac, 1, axis=0), jac - np.diag([0, 0, jac[2, 2], 0, 0, 0])):
+        a = np.zeros((6, 7))
+        a[:, :6] = bad
+        assert not kernel._lu6_fast(a, perm)
+        a[:, :6] = bad
+        assert kernel._lu6(a, perm)
+        kernel._lu_step(a, perm, g, dx)
+        np.testing.assert_allclose(bad @ dx, -g, rtol=0, atol=1e-10)

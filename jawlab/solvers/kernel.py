@@ -48,7 +48,10 @@ rotation by ``dtheta`` to first order, which is all Newton's method needs.  The
 wrench and Jacobian evaluations treat the eight muscles as one branch-free map over
 eight lanes (structure of arrays in one per-set scratch vector, an idle muscle being
 a zero force), which LLVM vectorises, and sum the lanes in a fixed order; the
-activation-weighted sum of the linear parts is likewise one branch-free map.
+activation-weighted sum of the linear parts is likewise one branch-free map.  The
+Jacobian is close to negative definite, so it is factorised without row exchanges
+(:func:`_lu6_fast`) unless a pivot comes out non-negative or small, when the matrix
+is rebuilt and factorised with partial pivoting.
 
 The result is exact in the same sense as plain Newton's: the Jacobian only steers
 the iteration, while convergence is still judged on the true net wrench (force
@@ -471,6 +474,41 @@ def _linearise(geom, lin):
             lin[1 + k, i, 6] = g[i]
 
 
+#: A pivot of the unpivoted elimination is kept if negative and at least this
+#: fraction of its column's diagonal entry before elimination.
+_PIVOT_KEEP = 1e-3
+
+
+#: An unpivoted pivot is kept if negative and at least this fraction of its
+#: diagonal entry before elimination (see :func:`_lu6_fast`).
+_PIVOT_KEEP = 1e-3
+
+
+@njit(cache=True, fastmath=_FAST)
+def _lu6_fast(a, perm):
+    """:func:`_lu6` without pivoting, for a matrix close to negative definite as the
+    Jacobian is (elimination then needs no row exchanges).  False, with ``a``
+    spoilt, unless every pivot is negative and at least :data:`_PIVOT_KEEP` times
+    its diagonal entry before elimination (no small pivot, nothing non-finite): the
+    caller then rebuilds ``a`` and factorises with :func:`_lu6`.  Uses ``a[:, 6]``
+    as scratch."""
+    for i in range(6):
+        perm[i] = i
+        a[i, 6] = _PIVOT_KEEP * a[i, i]
+    ok = True
+    for c in range(6):
+        piv = a[c, c]
+        ok = ok & (piv < a[c, 6]) & (a[c, 6] < 0.0) & (piv > -np.inf)  # no branches
+        inv = 1.0 / piv
+        a[c, c] = inv
+        for i in range(c + 1, 6):
+            factor = a[i, c] * inv
+            a[i, c] = factor
+            for j in range(c + 1, 6):
+                a[i, j] -= factor * a[c, j]
+    return ok
+
+
 @njit(cache=True, fastmath=_FAST)
 def _lu6(a, perm):
     """LU factorisation with partial pivoting of ``a[:, :6]`` in place (unit lower
@@ -819,8 +857,14 @@ def _newton(geom, lin, lanes, act, max_iter, t, q, rot, g, lu, perm, dx):
             if _settled(g):
                 return it if abs(q[0]) >= _COS_HALF_MAX else -1
         # J(0, a) is exact at the unloaded pose: factorise it for the first step
-        if (it == 0 or refresh) and not _lu6(lu, perm):
-            return -1
+        if (it == 0 or refresh) and not _lu6_fast(lu, perm):
+            # a pivot unfit for elimination without row exchanges: rebuild, pivot
+            if it == 0:
+                _assemble(lin, act, lu.reshape(42))
+            else:
+                _wrench_jac(geom, lanes, t, rot, g, lu)
+            if not _lu6(lu, perm):
+                return -1
         new_step = _lu_step(lu, perm, g, dx)
         if not new_step < np.inf:
             return -1
