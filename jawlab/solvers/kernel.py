@@ -51,7 +51,10 @@ a zero force), which LLVM vectorises, and sum the lanes in a fixed order; the
 activation-weighted sum of the linear parts is likewise one branch-free map.  The
 Jacobian is close to negative definite, so it is factorised without row exchanges
 (:func:`_lu6_fast`) unless a pivot comes out non-negative or small, when the matrix
-is rebuilt and factorised with partial pivoting.
+is rebuilt and factorised with partial pivoting.  The per-case functions allocate
+nothing and are compiled without numba's reference counting (``_nrt=False``):
+otherwise every call would update, atomically, the reference counts of its array
+arguments, which cost more than the arithmetic.
 
 The result is exact in the same sense as plain Newton's: the Jacobian only steers
 the iteration, while convergence is still judged on the true net wrench (force
@@ -194,7 +197,7 @@ def pack_params(params: JawParams, tooth: str) -> np.ndarray:
 
 
 # =============================================================== numba kernels
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _expand(p, geom):
     """Fill ``geom`` (_N_GEOM,) from one packed vector ``p``: both sides' landmarks."""
     for k in range(N_ACTUATORS):
@@ -217,7 +220,7 @@ def _expand(p, geom):
     geom[_G_WEIGHT] = p[_MASS] * p[_GRAVITY]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _quat_to_mat(q, rot):
     """Rotation matrix (row-major 9) of the unit quaternion ``q`` (w, x, y, z)."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -232,7 +235,7 @@ def _quat_to_mat(q, rot):
     rot[8] = 1.0 - 2.0 * (x * x + y * y)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _rotate_world(q, vx, vy, vz):
     """``q <- quat(v) * q``: rotate by the world-frame rotation vector ``v`` (rad)."""
     angle = np.sqrt(vx * vx + vy * vy + vz * vz)
@@ -249,7 +252,7 @@ def _rotate_world(q, vx, vy, vz):
     q[0], q[1], q[2], q[3] = w / norm, x / norm, y / norm, z / norm
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _quat_to_rotvec(q, out):
     """Rotation vector (rad) of the unit quaternion ``q``, angle in [0, pi]."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -260,7 +263,7 @@ def _quat_to_rotvec(q, out):
     out[0], out[1], out[2] = x * scale, y * scale, z * scale
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _add_point(g, jac, want_jac, rx, ry, rz, fx, fy, fz, alpha, ux, uy, uz):
     """Add one point force ``F`` at lever arm ``r`` to the wrench ``g`` and, if asked,
     its stiffness to ``jac`` (see the module docstring).
@@ -299,7 +302,7 @@ def _add_point(g, jac, want_jac, rx, ry, rz, fx, fy, fz, alpha, ux, uy, uz):
             )
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _wrench(geom, act, t, rot, g, jac, want_jac):
     """Net force (N) and moment about the centre of mass (N m) on the mandible at pose
     ``(t, rot)`` into ``g[0:6]``; with ``want_jac`` also their Jacobian (6, 6) with
@@ -342,7 +345,7 @@ def _wrench(geom, act, t, rot, g, jac, want_jac):
                 jac[3 + i, j] = jac[j, 3 + i]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _solve6(jac, g, dx):
     """Solve ``jac[:, :6] dx = -g`` by Gaussian elimination with partial pivoting,
     overwriting ``jac``.  False if the matrix is singular or not finite."""
@@ -372,7 +375,7 @@ def _solve6(jac, g, dx):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _settled(g):
     """Net force and moment both below tolerance (False for NaN)."""
     for i in range(3):
@@ -381,7 +384,7 @@ def _settled(g):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _newton_reference(geom, act, max_iter, t, q, rot, g, jac, dx):
     """Plain Newton from the unloaded pose with the exact Jacobian at every step (the
     previous algorithm, kept as the reference the fast path is tested against).
@@ -484,7 +487,7 @@ _PIVOT_KEEP = 1e-3
 _PIVOT_KEEP = 1e-3
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST, _nrt=False)
 def _lu6_fast(a, perm):
     """:func:`_lu6` without pivoting, for a matrix close to negative definite as the
     Jacobian is (elimination then needs no row exchanges).  False, with ``a``
@@ -509,7 +512,7 @@ def _lu6_fast(a, perm):
     return ok
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST, _nrt=False)
 def _lu6(a, perm):
     """LU factorisation with partial pivoting of ``a[:, :6]`` in place (unit lower
     factor below the diagonal, reciprocal pivots on it, ``perm`` the row order).
@@ -538,7 +541,7 @@ def _lu6(a, perm):
     return True
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST, _nrt=False)
 def _lu_step(a, perm, g, dx):
     """``dx = -J^-1 g`` with ``J`` factorised by :func:`_lu6`; returns max |dx|
     (``inf`` or NaN if not finite)."""
@@ -557,7 +560,7 @@ def _lu_step(a, perm, g, dx):
     return step if step == step else np.inf
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST, _nrt=False)
 def _muscle_kinematics(geom, act, k, cx, cy, cz, rot):
     """Lever arm, unit vector to the origin, force magnitude and stiffness of muscle k."""
     b = _G_R0 + 3 * k
@@ -575,7 +578,7 @@ def _muscle_kinematics(geom, act, k, cx, cy, cz, rot):
             force * inv_length)
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST, _nrt=False)
 def _spring_kinematics(geom, k, tx, ty, tz, rot):
     """Lever arm and force of spring point ``k`` (a condyle or the bite point)."""
     b = _G_R0 + 3 * k
@@ -588,7 +591,7 @@ def _spring_kinematics(geom, k, tx, ty, tz, rot):
             -stiff * (tz + rz - z0), stiff)
 
 
-_VEC = {"cache": True, "fastmath": _FAST, "error_model": "numpy"}
+_VEC = {"cache": True, "fastmath": _FAST, "error_model": "numpy", "_nrt": False}
 # Lanes: the fast path's per-set scratch, rows of 8 (one lane per actuator) in one
 # flat array, so that the per-muscle loops are maps over lanes with constant offsets
 # (no aliasing to check) that LLVM vectorises.  Rows: lever arms x, y, z and origins
@@ -665,7 +668,7 @@ def _wrench_only(geom, lanes, t, rot, g):
     g[0], g[1], g[2], g[3], g[4], g[5] = fx, fy, fz, mx, my, mz
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST, _nrt=False)
 def _retract(q, vx, vy, vz):
     """``q <- normalise(q + quat(0, v/2) * q)``: a rotation by the world-frame vector
     ``v`` to first order (angle ``2 atan(|v|/2)``), without trigonometry."""
@@ -810,7 +813,7 @@ def _wrench_jac(geom, lanes, t, rot, g, jac):
     jac[5, 3], jac[5, 4], jac[5, 5] = rf20 + rr02, rf21 + rr12, rf22 + rr22 - diag
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST, _nrt=False)
 def _assemble(lin, act, flat):
     """``flat = lin[0] + sum_k act[k] lin[1 + k]``, term by term in muscle order, as
     one branch-free map over the 42 entries (an idle muscle adds an exact zero)."""
@@ -822,7 +825,7 @@ def _assemble(lin, act, flat):
                    ) + a7 * lin[8, i]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _newton(geom, lin, lanes, act, max_iter, t, q, rot, g, lu, perm, dx):
     """Equilibrium pose ``(t, q)`` from the unloaded pose; ``rot`` holds R(q) on return.
 
@@ -882,7 +885,7 @@ def _newton(geom, lin, lanes, act, max_iter, t, q, rot, g, lu, perm, dx):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _spring_force(geom, t, rot, point, out):
     """Force (N) the spring end ``point`` exerts on the skull/food: ``K (p - p0)``."""
     b = _G_R0 + 3 * point
@@ -892,7 +895,7 @@ def _spring_force(geom, t, rot, point, out):
         out[i] = stiff * (t[i] + r - geom[b + i])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _case(geom, lin, lanes, act, max_iter, reference, t, q, rot, g, jac, perm, dx):
     """One equilibrium by :func:`_newton`, or by :func:`_newton_reference` if asked."""
     if reference:
