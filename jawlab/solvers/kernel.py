@@ -52,9 +52,10 @@ activation-weighted sum of the linear parts is likewise one branch-free map.  Th
 Jacobian is close to negative definite, so it is factorised without row exchanges
 (:func:`_lu6_fast`) unless a pivot comes out non-negative or small, when the matrix
 is rebuilt and factorised with partial pivoting.  The per-case functions allocate
-nothing and are compiled without numba's reference counting (``_nrt=False``):
-otherwise every call would update, atomically, the reference counts of its array
-arguments, which cost more than the arithmetic.
+nothing and are compiled without numba's reference counting (``_nrt=False``), and
+the batch loops hand them per-set copies of a row rather than views of the shared
+arrays: otherwise every call would update, atomically and across threads, the
+reference counts of its array arguments, which cost more than the arithmetic.
 
 The result is exact in the same sense as plain Newton's: the Jacobian only steers
 the iteration, while convergence is still judged on the true net wrench (force
@@ -916,15 +917,27 @@ def _solve_set(p, activation, max_iter, reference, food, tmj_l, tmj_r, trans, ro
     t, q, rot = np.empty(3), np.empty(4), np.empty(9)
     g, jac, dx = np.empty(6), np.empty((6, 7)), np.empty(6)
     perm = np.empty(6, dtype=np.int64)
+    # Per-case rows go through this set's own scratch rather than views of the shared
+    # arrays, whose reference counts every thread would otherwise update per case.
+    act, out = np.empty(N_ACTUATORS), np.empty(3)
     for j in range(activation.shape[0]):
-        status[j] = _case(geom, lin, lanes, activation[j], max_iter, reference, t, q, rot, g, jac,
-                          perm, dx)
-        _spring_force(geom, t, rot, _BITE_POINT, food[j])
-        _spring_force(geom, t, rot, _CONDYLE_LEFT, tmj_l[j])
-        _spring_force(geom, t, rot, _CONDYLE_RIGHT, tmj_r[j])
+        for k in range(N_ACTUATORS):
+            act[k] = activation[j, k]
+        status[j] = _case(geom, lin, lanes, act, max_iter, reference, t, q, rot, g, jac, perm,
+                          dx)
+        _spring_force(geom, t, rot, _BITE_POINT, out)
+        for i in range(3):
+            food[j, i] = out[i]
+        _spring_force(geom, t, rot, _CONDYLE_LEFT, out)
+        for i in range(3):
+            tmj_l[j, i] = out[i]
+        _spring_force(geom, t, rot, _CONDYLE_RIGHT, out)
+        for i in range(3):
+            tmj_r[j, i] = out[i]
+        _quat_to_rotvec(q, out)
         for i in range(3):
             trans[j, i] = t[i]
-        _quat_to_rotvec(q, rotv[j])
+            rotv[j, i] = out[i]
 
 
 @njit(parallel=True, cache=True)
@@ -954,9 +967,11 @@ def _peaks_set(p, activation, max_iter, reference, dir_axis, dir_sign, peaks):
         for d in range(dir_axis.shape[0]):
             peaks[loc, d] = -np.inf
     failures, first = 0, -1
+    act = np.empty(N_ACTUATORS)  # this set's copy of the row (see _solve_set)
     for j in range(activation.shape[0]):
-        if _case(geom, lin, lanes, activation[j], max_iter, reference, t, q, rot, g, jac, perm,
-                 dx) < 0:
+        for k in range(N_ACTUATORS):
+            act[k] = activation[j, k]
+        if _case(geom, lin, lanes, act, max_iter, reference, t, q, rot, g, jac, perm, dx) < 0:
             failures += 1
             if first < 0:
                 first = j
