@@ -247,10 +247,13 @@ def test_fast_jacobian_equals_reference_jacobian(params):
         g_ref, jac_ref = kernel._wrench_at(p, act, t, q)
         rot = np.empty(9)
         kernel._quat_to_mat(q, rot)
+        lanes = np.empty(kernel._N_LANES)
+        kernel._lanes_init(geom, lanes)
+        kernel._lanes_act(lanes, act)
         g, jac = np.empty(6), np.empty((6, 7))
-        kernel._wrench_jac(geom, act, t, rot, g, jac)
+        kernel._wrench_jac(geom, lanes, t, rot, g, jac)
         g_only = np.empty(6)
-        kernel._wrench_only(geom, act, t, rot, g_only)
+        kernel._wrench_only(geom, lanes, t, rot, g_only)
         scale = np.abs(jac_ref).max()
         np.testing.assert_allclose(jac[:, :6], jac_ref, rtol=0, atol=1e-12 * scale)
         np.testing.assert_allclose(g, g_ref, rtol=0, atol=1e-12 * np.abs(g_ref).max())
@@ -302,11 +305,13 @@ def test_turned_over_root_is_refused(params):
     t, q, rot = np.empty(3), np.empty(4), np.empty(9)
     g, jac, dx = np.empty(6), np.empty((6, 7)), np.empty(6)
     perm = np.empty(6, dtype=np.int64)
+    lanes = np.empty(kernel._N_LANES)
+    kernel._lanes_init(geom, lanes)
     refused = 0
     for row in act:
         for reference in (False, True):
-            status = kernel._case(geom, lin.reshape(kernel._N_LIN, 42), row, kernel.MAX_ITER,
-                                  reference, t, q, rot, g, jac, perm, dx)
+            status = kernel._case(geom, lin.reshape(kernel._N_LIN, 42), lanes, row,
+                                  kernel.MAX_ITER, reference, t, q, rot, g, jac, perm, dx)
             angle = 2 * np.arccos(min(1.0, abs(q[0])))
             if status >= 0:
                 assert angle <= kernel.MAX_ROTATION
@@ -315,3 +320,27 @@ def test_turned_over_root_is_refused(params):
     assert refused > 0  # the check has teeth: some roots are turned over
     with pytest.raises(NotSettledError):
         kernel.solve_equilibria(p, act)
+
+
+def test_unpivoted_lu_solves_and_refuses_unfit_pivots():
+    """The fast LU solves a negative definite system; it refuses (so the caller falls
+    back to partial pivoting) a matrix whose pivot is positive or small."""
+    rng = np.random.default_rng(11)
+    m = rng.normal(size=(6, 6))
+    jac = -(m @ m.T + 6 * np.eye(6)) + 0.1 * rng.normal(size=(6, 6))
+    g = rng.normal(size=6)
+    perm, dx = np.empty(6, dtype=np.int64), np.empty(6)
+    for factorise in (kernel._lu6_fast, kernel._lu6):
+        a = np.zeros((6, 7))
+        a[:, :6] = jac
+        assert factorise(a, perm)
+        kernel._lu_step(a, perm, g, dx)
+        np.testing.assert_allclose(jac @ dx, -g, rtol=0, atol=1e-12)
+    for bad in (np.roll(jac, 1, axis=0), jac - np.diag([0, 0, jac[2, 2], 0, 0, 0])):
+        a = np.zeros((6, 7))
+        a[:, :6] = bad
+        assert not kernel._lu6_fast(a, perm)
+        a[:, :6] = bad
+        assert kernel._lu6(a, perm)
+        kernel._lu_step(a, perm, g, dx)
+        np.testing.assert_allclose(bad @ dx, -g, rtol=0, atol=1e-10)
