@@ -202,6 +202,7 @@ def fuzz(params, n_sets: int, seed: int, dynamic_every: int):
     rng = np.random.default_rng(seed)
     tally: dict[str, dict[str, int]] = {s: {} for s in SOLVERS}
     invalid, worst = 0, 0.0
+    mismatched: list = []
     for i in range(n_sets):
         p, error = draw(rng, params)
         if p is not None:
@@ -229,6 +230,9 @@ def fuzz(params, n_sets: int, seed: int, dynamic_every: int):
                 scale = 1 + 1e-14 * max(p.tmj_stiffness, p.food_stiffness)
                 assert np.abs(force).max() < domain.MAX_RESIDUAL_FORCE * scale, (i, solver)
             tally[solver][reason] = tally[solver].get(reason, 0) + 1
+        # Static and kernel support the whole domain: both solve a case or both refuse it.
+        if ("static" in solved) != ("kernel" in solved):
+            mismatched.append((i, sorted(solved)))
         names = list(solved)
         for a in range(len(names)):
             for b in range(a + 1, len(names)):
@@ -236,6 +240,8 @@ def fuzz(params, n_sets: int, seed: int, dynamic_every: int):
                     gap = np.abs(solved[names[a]].force(loc) - solved[names[b]].force(loc)).max()
                     worst = max(worst, float(gap))
                     assert gap < AGREE, (i, names[a], names[b], loc, gap, p.to_toml())
+    tally["mismatched"] = {"cases": len(mismatched)}
+    assert not mismatched, mismatched
     return tally, invalid, worst
 
 

@@ -64,9 +64,43 @@ def _prepare_kernel(params: JawParams, tooth: str) -> PackedCase:
     return PackedCase(tooth, kernel.pack_params(params, tooth), params)
 
 
+#: Refusals that may mean only that Newton's path from the unloaded pose went to another
+#: root of the equations (a mandible turned over) or none: a second path is tried.
+_ANOTHER_PATH = ("(MAX_ROTATION in", "(CONVERGENCE in", "(MAX_DISPLACEMENT in")
+
+
+def _another_path(exc: NotSettledError) -> bool:
+    return any(tag in str(exc) for tag in _ANOTHER_PATH)
+
+
 def _solve_static(prepared, activation, *, threads=None, options=None):
-    return solve_static_many(prepared, activation, threads=threads,
-                             options=options or StaticOptions())
+    """MuJoCo static; where Newton from the unloaded pose leaves the domain (or fails) but
+    the kernel finds a root inside it, Newton on MuJoCo's residual is started from that
+    root: the two Newton paths can part near a second root of the same equations, and
+    the answer must not depend on which path a solver takes.  The root is MuJoCo's."""
+    options = options or StaticOptions()
+    try:
+        return solve_static_many(prepared, activation, threads=threads, options=options)
+    except NotSettledError as exc:
+        if not _another_path(exc):
+            raise
+    out = []
+    for jaw in prepared:
+        try:
+            out += solve_static_many([jaw], activation, threads=threads, options=options)
+            continue
+        except NotSettledError as exc:
+            if not _another_path(exc):
+                raise
+            refusal = exc
+        try:
+            (root,) = _solve_kernel([_prepare_kernel(jaw.params, jaw.tooth)], activation,
+                                    threads=threads)
+        except NotSettledError:
+            raise refusal from None
+        out += solve_static_many([jaw], activation, threads=threads, options=options,
+                                 start=root.qpos)
+    return out
 
 
 def _solve_dynamic(prepared, activation, *, threads=None, options=None):
@@ -74,16 +108,44 @@ def _solve_dynamic(prepared, activation, *, threads=None, options=None):
                               options=options or DynamicOptions())
 
 
-def _run_kernel(packed: np.ndarray, activation: np.ndarray, threads) -> dict[str, np.ndarray]:
+def _run_kernel(packed: np.ndarray, activation: np.ndarray, threads,
+                reference: bool = False) -> dict[str, np.ndarray]:
+    """The kernel on ``packed`` sets; ``reference``: by plain Newton (an exact Jacobian at
+    every step, the same path as MuJoCo static) instead of the fast chord iteration."""
     import numba
 
     saved = numba.get_num_threads()
     if threads:
         numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
     try:
-        return kernel.solve_equilibria(packed, activation)
+        solve = kernel._solve_reference if reference else kernel.solve_equilibria
+        return solve(packed, activation)
     finally:
         numba.set_num_threads(saved)
+
+
+def _kernel_poses(packed: np.ndarray, out: dict[str, np.ndarray]) -> np.ndarray:
+    com = packed[:, kernel.LAYOUT["mandible.centre_of_mass"]]
+    return np.concatenate([com[:, None] + out["translation"], rotvec_to_quat(out["rotation"])],
+                          axis=2)
+
+
+def _kernel_checked(cases, packed, activation, threads, reference: bool):
+    """Solve and check ``cases`` (their packed sets ``packed``): (out, poses), or raise the
+    refusal (the solver's failure diagnosed, or the first limit an equilibrium crosses)."""
+    try:
+        out = _run_kernel(packed, activation, threads, reference)
+    except NotSettledError as exc:
+        if len(cases) > 1:
+            raise
+        detail = str(exc).split(" (e.g.")[0].removeprefix("kernel: ")
+        raise domain.diagnose(cases[0].params, cases[0].tooth, "kernel", activation,
+                              detail) from None
+    qpos = _kernel_poses(packed, out)
+    domain.check_equilibria_many([(c.params, c.tooth) for c in cases], "kernel", activation,
+                                 qpos, (out["food"], out["tmj_left"], out["tmj_right"]),
+                                 out["rotation"])
+    return out, qpos
 
 
 def _kernel_case_params(case: PackedCase) -> JawParams:
@@ -105,23 +167,27 @@ def _solve_kernel(prepared, activation, *, threads=None, options=None):
         domain.check_parameters(_kernel_case_params(case), case.tooth, "kernel")
     packed = np.stack([c.packed for c in prepared])
     try:
-        out = _run_kernel(packed, activation, threads)
+        out, qpos_all = _kernel_checked(prepared, packed, activation, threads, False)
     except NotSettledError as exc:
-        # Find the first set that fails on its own and say why.
+        if len(prepared) == 1 and not _another_path(exc):
+            raise
+        # Case by case; where the fast iteration fails or leaves the domain, plain Newton
+        # (the path MuJoCo static takes) is tried before the case is refused.
+        parts = []
         for case in prepared:
             try:
-                _run_kernel(case.packed[None], activation, threads)
+                parts.append(_kernel_checked([case], case.packed[None], activation, threads,
+                                             False))
             except NotSettledError as alone:
-                detail = str(alone).split(" (e.g.")[0].removeprefix("kernel: ")
-                raise domain.diagnose(case.params, case.tooth, "kernel", activation,
-                                      detail) from None
-        raise exc
-    com = packed[:, kernel.LAYOUT["mandible.centre_of_mass"]]
-    qpos_all = np.concatenate([com[:, None] + out["translation"],
-                               rotvec_to_quat(out["rotation"])], axis=2)
-    domain.check_equilibria_many([(c.params, c.tooth) for c in prepared], "kernel", activation,
-                                 qpos_all, (out["food"], out["tmj_left"], out["tmj_right"]),
-                                 out["rotation"])
+                if not _another_path(alone):
+                    raise
+                try:
+                    parts.append(_kernel_checked([case], case.packed[None], activation,
+                                                 threads, True))
+                except NotSettledError:
+                    raise alone from None
+        out = {k: np.concatenate([p[0][k] for p in parts]) for k in parts[0][0]}
+        qpos_all = np.concatenate([p[1] for p in parts])
     result = []
     for i, case in enumerate(prepared):
         qpos = qpos_all[i]

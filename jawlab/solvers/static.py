@@ -220,8 +220,9 @@ class _Unsettled(Exception):
         self.case, self.detail = case, detail
 
 
-def _newton(evaluate, activation, which, options) -> tuple[np.ndarray, np.ndarray]:
-    """Newton's method on MuJoCo's generalised force, per case from its unloaded pose.
+def _newton(evaluate, activation, which, options, start=None) -> tuple[np.ndarray, np.ndarray]:
+    """Newton's method on MuJoCo's generalised force, per case from its unloaded pose
+    (or from ``start``, poses (n, 7)).
 
     The residual is always MuJoCo's; the Jacobian is the analytic one of
     :mod:`jawlab.solvers.kernel` (the same physics written out by hand), so convergence is
@@ -234,11 +235,16 @@ def _newton(evaluate, activation, which, options) -> tuple[np.ndarray, np.ndarra
     mass = np.stack([j.mass_diag for j in evaluate.jaws])[which]
     stiffest = np.array([max(j.params.tmj_stiffness, j.params.food_stiffness)
                          for j in evaluate.jaws])
-    # Each case starts from its own jaw's unloaded pose (centres of mass may differ).
-    qpos = np.stack([j.qpos0 for j in evaluate.jaws])[which]
-    g = _unloaded_residual(evaluate, activation, which)
     sensors = np.zeros((n, evaluate.models[0].nsensordata))
-    measured = np.zeros(n, dtype=bool)  # sensors read at the current pose
+    if start is None:
+        # Each case starts from its own jaw's unloaded pose (centres of mass may differ).
+        qpos = np.stack([j.qpos0 for j in evaluate.jaws])[which]
+        g = _unloaded_residual(evaluate, activation, which)
+        measured = np.zeros(n, dtype=bool)  # sensors read at the current pose
+    else:
+        qpos = np.array(start, dtype=np.float64)
+        g, sensors[:] = evaluate(qpos, activation, which)
+        measured = np.ones(n, dtype=bool)
     active = np.arange(n)
     for iteration in range(options.max_iter):
         if iteration < options.fd_after:
@@ -288,11 +294,13 @@ def solve_static_many(
     *,
     options: StaticOptions = StaticOptions(),
     threads: int | None = None,
+    start: np.ndarray | None = None,
 ) -> list[Equilibria]:
     """Equilibria of every jaw for every row of ``activation`` (n, 8), in one batch.
 
     Cases outside :mod:`jawlab.solvers.domain` are refused (one-line
-    :class:`NotSettledError`); MuJoCo's warnings are captured, never printed.
+    :class:`NotSettledError`); MuJoCo's warnings are captured, never printed.  ``start``:
+    poses (jaws x n, 7) to start Newton from instead of the unloaded pose.
     """
     if not jaws:
         return []
@@ -304,7 +312,7 @@ def solve_static_many(
     with domain.quiet_mujoco() as warnings, ResidualEvaluator(jaws, threads) as evaluate:
         try:
             qpos, sensors = _newton(evaluate, np.tile(activation, (len(jaws), 1)), which,
-                                    options)
+                                    options, start)
         except _Unsettled as failed:
             jaw = jaws[which[failed.case]]
             raise domain.failure(jaw.params, jaw.tooth, "static", activation, failed.detail,
