@@ -371,12 +371,8 @@ def test_peak_statements_on_the_sweep_and_on_altered_peaks(sweep_peaks):
     printed = published.table4()
     assert rr.m1_check(sweep_peaks, "tooth", printed, "Fig. 2").holds
     assert rr.m1_check(sweep_peaks, "tmj_left", printed, "Fig. 3").holds
-    got = _by_short(rr.fig2_checks(sweep_peaks, teeth) + rr.fig34_checks(sweep_peaks, teeth))
-    assert got == {"occlusal ≈ 3 × shearing": True, "forces rise posteriorly": True,
-                   "distal teeth: right > left": True,
-                   "distal teeth: protrusion > retraction": True,
-                   "contralateral joint higher": False, "left joint varies little": False,
-                   "right joint varies little": False}
+    # Today's verdicts on these statements are pinned in tests/test_verdicts.py; here, that
+    # the rules turn when the numbers do.
     altered = sweep_peaks.copy()
 
     def cell(tooth=None, location="tooth", direction="occlusion"):
@@ -388,7 +384,7 @@ def test_peak_statements_on_the_sweep_and_on_altered_peaks(sweep_peaks):
     for d in ("retraction", "right"):  # the balancing side now higher everywhere
         altered.loc[cell(location="tmj_right", direction=d), "force_N"] = 500.0
     got = _by_short(rr.fig2_checks(altered, teeth) + rr.fig34_checks(altered, teeth))
-    assert not got["distal teeth: protrusion > retraction"]
+    assert not got["protrusion > retraction at every tooth"]
     assert not got["forces rise posteriorly"] and not got["occlusal ≈ 3 × shearing"]
     assert got["contralateral joint higher"]
     assert not rr.m1_check(altered.assign(force_N=altered.force_N + 2), "tooth", printed,
@@ -423,8 +419,8 @@ def test_scorecard_counts_and_marks(sweep_peaks, contribution_table):
     card = rr.scorecard(checks).set_index("item")
     assert list(card.index) == list(rr.ITEMS)
     assert card.at["Table 4", "mark"] == "reproduced"  # the printed table against itself
-    assert card.at["Fig. 4", "mark"] == "not reproduced" and card.at["Fig. 6", "mark"] == "partly"
-    assert card["checks"].sum() == len(checks) + 1  # the shared Figs 3-4 check counts twice
+    assert card["checks"].sum() == len(checks)  # every check belongs to one item
+    assert (card["hold"] <= card["checks"]).all()
     assert sum(rr.mark_counts(card.reset_index()).values()) == len(card)
 
 
@@ -439,9 +435,8 @@ def test_discussion_claims_on_computed_and_printed_rows(store, sweep_peaks):
     oat = experiments.oat(params, executor=LocalExecutor(quiet=True), store_root=store,
                           parameters=("tmj_stiffness", "food_stiffness")).table4()
     got = _by_short(rr.discussion_checks(sweep_peaks, loads, oat, printed, stiff.stiffness_ranges(demo)))
-    assert got["M1 occlusal force"] and got["working side about half"]
-    assert got["total joint load highest at incisors"]
-    assert got["retraction sensitive to TMJ stiffness"] and not got["food stiffness harmless"]
+    assert set(got) >= {"total joint load highest at incisors (compression)",
+                        "total joint load highest at incisors (magnitude)"}
     # With the printed table as ours, the printed food row (no effect) passes the same test.
     ours = _printed_as_ours(printed).assign(percent=lambda t: t.percent.astype(float))
     assert _by_short(rr.discussion_checks(sweep_peaks, loads, ours, printed, stiff.stiffness_ranges(demo)))[

@@ -271,3 +271,27 @@ def test_tiny_sobol_run_feeds_the_tables(params, tmp_path):
     temporalis = inputs.set_index("input").loc["temporalis_origin_y"]
     assert temporalis.upper - temporalis.lower == pytest.approx(4.0)  # +/- 2 cm
     assert sr.design_rows(29, morris_r=0, sobol_n=(16,)) == len(result.X)
+
+
+def test_significant_pairs_are_two_sided_and_all_drawn_and_outlined():
+    s2 = pd.DataFrame({
+        "parameter_1": ["temporalis_origin_x", "temporalis_origin_x", "temporalis_origin_y", "masseter_origin_z"], "parameter_2": ["temporalis_origin_y", "masseter_origin_z", "masseter_origin_z", "tmj_stiffness"],
+        "location": "tooth", "direction": "retraction",
+        "S2": [0.05, -0.0047, 0.001, 0.02], "S2_conf": [0.01, 0.0034, 0.01, 0.05]})
+    sig = sr.significant_pairs(s2)
+    assert list(zip(sig.parameter_1, sig.parameter_2, strict=True)) == [("temporalis_origin_x", "temporalis_origin_y"), ("temporalis_origin_x", "masseter_origin_z")]
+    indices = pd.DataFrame({"parameter": ["temporalis_origin_x", "temporalis_origin_y", "masseter_origin_z", "tmj_stiffness", "food_stiffness"], "location": "tooth",
+                            "direction": "retraction", "ST": [0.01, 0.02, 0.03, 0.9, 0.8],
+                            "S1": 0.0})
+    drawn = sr.s2_inputs(indices, sig, k=2, outputs=(("tooth", "retraction"),))
+    assert set(drawn) == {"temporalis_origin_x", "temporalis_origin_y", "masseter_origin_z", "tmj_stiffness", "food_stiffness"}  # both inputs of each significant pair
+    fig = splots.s2_heatmaps({("tooth", "retraction"): sr.s2_matrix(s2, "tooth", "retraction",
+                                                                   drawn)},
+                             {("tooth", "retraction"): {("temporalis_origin_x", "temporalis_origin_y"), ("temporalis_origin_x", "masseter_origin_z")}})
+    import matplotlib.patches as mpatches
+    import matplotlib.pyplot as plt
+
+    outlines = [p for p in fig.axes[0].patches if isinstance(p, mpatches.Rectangle)
+                and not p.get_fill()]
+    assert len(outlines) == 2
+    plt.close(fig)

@@ -242,14 +242,18 @@ def index_heatmap(matrix: pd.DataFrame, *, label: str = "Total Sobol' index ST",
     return fig
 
 
+#: Second-order indices at least this large (in size) are written into Fig. G4's cells.
+S2_ANNOTATE = 0.02
+
+
 def s2_heatmaps(matrices: dict[tuple[str, str], pd.DataFrame],
                 significant: dict[tuple[str, str], set] | None = None,
-                annotate_above: float = 0.02) -> Figure:
+                annotate_above: float = S2_ANNOTATE) -> Figure:
     """Second-order Sobol' indices among a few inputs, one lower-triangle panel per output
     (inputs numbered; the key is on the first panel), on a colour scale centred on zero
-    (estimates scatter around it); values of at least
-    ``annotate_above`` are written in and pairs whose 95 % interval excludes zero are
-    outlined."""
+    (estimates scatter around it); values of at least ``annotate_above`` in size are
+    written in and the pairs of ``significant`` (95 % interval excluding zero, on either
+    side) are outlined."""
     import seaborn as sns
 
     n = len(matrices)
@@ -263,7 +267,7 @@ def s2_heatmaps(matrices: dict[tuple[str, str], pd.DataFrame],
     mask = np.triu(np.ones((m - 1, m - 1), dtype=bool), k=1)
     for i, (ax, ((loc, d), mat)) in enumerate(zip(axes, matrices.items(), strict=True)):
         values = mat.loc[names[1:], names[:-1]].to_numpy(dtype=float)
-        annot = np.vectorize(lambda v: f"{v:.2f}" if np.isfinite(v) and v >= annotate_above
+        annot = np.vectorize(lambda v: f"{v:.2f}" if np.isfinite(v) and abs(v) >= annotate_above
                              else "")(values)
         sns.heatmap(values, mask=mask, ax=ax, cmap="vlag", vmin=-vmax, vmax=vmax, annot=annot,
                     fmt="", annot_kws={"fontsize": 7}, linewidths=0.4, linecolor="white",

@@ -469,8 +469,24 @@ def design_rows(num_vars: int, *, morris_r: int, sobol_n: Sequence[int],
 
 
 def significant_pairs(s2: pd.DataFrame) -> pd.DataFrame:
-    """Second-order indices whose 95 % interval excludes zero (S2 - S2_conf > 0)."""
-    return s2[s2.S2 - s2.S2_conf > 0].sort_values("S2", ascending=False).reset_index(drop=True)
+    """Second-order indices whose 95 % interval excludes zero on either side
+    (``|S2| > S2_conf``: a negative estimate is an artefact of the estimator, but one whose
+    interval is wholly below zero is as far from "no interaction" as one wholly above),
+    largest |S2| first."""
+    sig = s2[(s2.S2 - s2.S2_conf > 0) | (s2.S2 + s2.S2_conf < 0)]
+    return sig.iloc[np.argsort(-sig.S2.abs().to_numpy(), kind="stable")].reset_index(drop=True)
+
+
+def s2_inputs(indices: pd.DataFrame, significant: pd.DataFrame, k: int = 4,
+              outputs: Sequence[tuple[str, str]] = HEADLINE) -> list[str]:
+    """The inputs a second-order figure draws: the ``k`` largest-ST inputs of each of
+    ``outputs`` and both inputs of every significant pair of those outputs (problem
+    order), so that every significant pair is on the figure."""
+    chosen = set(headline_inputs(indices, k, outputs))
+    for r in significant.itertuples(index=False):
+        if (r.location, r.direction) in set(outputs):
+            chosen.update((r.parameter_1, r.parameter_2))
+    return [p for p in dict.fromkeys(indices.parameter) if p in chosen]
 
 
 def s2_matrix(s2: pd.DataFrame, location: str, direction: str,

@@ -337,12 +337,15 @@ def fig2_checks(peaks: pd.DataFrame, teeth: Sequence[str]) -> list[Check]:
         "(to the right) than ipsilaterally (to the left)",
         f"peak to the right exceeds peak to the left at each molar ({', '.join(distal)})",
         "right/left", "distal teeth: right > left"))
+    every = list(wide.index)
     out.append(_distal_check(
-        wide, distal, "protrusion", "retraction",
-        "\"protrusion of the lower jaw is more forceful than retraction\" (read, like "
-        "the lateral statement it follows, for the distal teeth)",
-        f"protrusive peak exceeds retractive peak at each molar ({', '.join(distal)})",
-        "protrusive/retractive", "distal teeth: protrusion > retraction"))
+        wide, every, "protrusion", "retraction",
+        "\"protrusion of the lower jaw is more forceful than retraction\" (the Results put "
+        "it beside the distal-teeth statement, but the Discussion compares it with "
+        "Hylander's incisal bite forces and with the muscles' anatomy, so it is read for "
+        "every tooth)",
+        f"protrusive peak exceeds retractive peak at every tooth ({', '.join(every)})",
+        "protrusive/retractive", "protrusion > retraction at every tooth"))
     return out
 
 
@@ -359,7 +362,7 @@ def fig34_checks(peaks: pd.DataFrame, teeth: Sequence[str]) -> list[Check]:
                        for d, v in per_dir)
     out = [Check(
         "Figs 3–4", "\"The joint reaction force is higher on the contralateral side in almost "
-        "all cases\"",
+        "all cases\" (the two joints compared: read in every direction at every tooth)",
         f"right (balancing) peak above left peak in at least {ALMOST_ALL:.0%} of the "
         "tooth × direction cases", n_larger >= ALMOST_ALL * n,
         f"{n_larger} of {n} ({n_larger / n:.0%}); by direction {detail}",
@@ -368,18 +371,17 @@ def fig34_checks(peaks: pd.DataFrame, teeth: Sequence[str]) -> list[Check]:
     tooth = peak_pivot(peaks, "tooth", teeth)
     for location, item in (("tmj_left", "Fig. 3"), ("tmj_right", "Fig. 4")):
         joint = peak_pivot(peaks, location, teeth)
-        smaller = {d: (_relative_range(joint[d]), _relative_range(tooth[d]))
-                   for d in ("occlusion", "protrusion", "retraction", "left", "right")}
-        held = [d for d, (j, t) in smaller.items() if j < t]
-        j, t = smaller["occlusion"]
-        out.append(Check(
-            item, f"{LOCATION_SHORT[location]}: the joint force \"varies relatively little with "
-            "the location of the food particle\"",
-            "in every direction, the joint's (max − min) ÷ mean over the teeth is smaller than "
-            "the tooth's", len(held) == len(smaller),
-            f"holds in {len(held)} of {len(smaller)} directions; occlusal {j:.0%} at the joint "
-            f"against {t:.0%} at the tooth",
-            short=f"{'left' if location == 'tmj_left' else 'right'} joint varies little"))
+        side = "left" if location == "tmj_left" else "right"
+        # One test per direction: the statement covers the figure, which plots five.
+        for d in ("occlusion", "protrusion", "retraction", "left", "right"):
+            j, t = _relative_range(joint[d]), _relative_range(tooth[d])
+            out.append(Check(
+                item, f"{LOCATION_SHORT[location]}, {DIRECTION_LABELS[d].lower()} peak: the joint "
+                "force \"varies relatively little with the location of the food particle\"",
+                "(max − min) ÷ mean of the joint's peak over the teeth smaller than the same "
+                "for the tooth's peak in that direction", bool(j < t),
+                f"{j:.0%} at the joint against {t:.0%} at the tooth",
+                short=f"{side} joint varies little ({DIRECTION_LABELS[d].lower()})"))
     return out
 
 
@@ -578,25 +580,18 @@ ITEMS: dict[str, tuple[str, str]] = {
     "Fig. 2": ("peak forces at the tooth", "result"),
     "Fig. 3": ("peak forces at the left TMJ", "result"),
     "Fig. 4": ("peak forces at the right TMJ", "result"),
+    "Figs 3–4": ("the two joints compared", "result"),
     "Fig. 5": ("muscle contributions at the tooth", "result"),
     "Fig. 6": ("muscle contributions at the left TMJ", "result"),
 }
-
-
-def _items_of(check: Check) -> list[str]:
-    """A check on "Figs 3–4" counts for both figures."""
-    if check.item == "Figs 3–4":
-        return ["Fig. 3", "Fig. 4"]
-    return [check.item]
 
 
 def scorecard(checks: Iterable[Check]) -> pd.DataFrame:
     """One row per table and figure of the paper: what it shows, the checks that hold, the
     mark (:func:`mark`) and the failed checks' claims (or ``all hold``)."""
     by_item: dict[str, list[Check]] = {k: [] for k in ITEMS}
-    for c in checks:
-        for item in _items_of(c):
-            by_item.setdefault(item, []).append(c)
+    for c in checks:  # every check belongs to one item, so the counts add up
+        by_item.setdefault(c.item, []).append(c)
     rows = []
     for item, cs in by_item.items():
         if not cs:
@@ -629,7 +624,7 @@ def paper_checks(params: JawParams, *, peaks: pd.DataFrame, table4: pd.DataFrame
     out += fig34_checks(peaks, teeth)
     out += contribution_checks(contributions, params, tooth)
     order = {k: i for i, k in enumerate(ITEMS)}
-    return sorted(out, key=lambda c: order.get(_items_of(c)[0], len(order)))
+    return sorted(out, key=lambda c: order.get(c.item, len(order)))
 
 
 def mark_counts(card: pd.DataFrame) -> dict[str, int]:
@@ -714,14 +709,23 @@ def discussion_checks(peaks: pd.DataFrame, loads: pd.DataFrame, ours_t4: pd.Data
         short='working side about half'))
     top = loads.loc[loads.occlusal_sum_N.idxmax()]
     top_mag = loads.loc[loads.magnitude_sum_N.idxmax()]
+    claim = ("\"The total TMJ reaction force is certainly highest when the load is on the "
+             "incisors\"")
+    why = ("the paper does not say which total it means; its Figs 3–4 plot components, and "
+           "Hylander's measurements, which it cites, are of joint compression, so both "
+           "readings are tested")
     out.append(Check(
-        "Discussion", "\"The total TMJ reaction force is certainly highest when the load is on "
-        "the incisors\"",
-        "the largest summed occlusal load on the two joints (same pattern) with the food on "
-        f"{' or '.join(INCISORS)}", top.tooth in INCISORS,
-        f"highest with the food on {top.tooth} ({top.occlusal_sum_N:.0f} N); summing force "
-        f"magnitudes instead, on {top_mag.tooth} ({top_mag.magnitude_sum_N:.0f} N)",
-        short='total joint load highest at incisors'))
+        "Discussion", f"{claim}, read as the joints' compressive (occlusal) components",
+        "the largest sum of the two joints' occlusal components (same pattern) with the food "
+        f"on {' or '.join(INCISORS)}; {why}", top.tooth in INCISORS,
+        f"highest with the food on {top.tooth} ({top.occlusal_sum_N:.0f} N)",
+        short='total joint load highest at incisors (compression)'))
+    out.append(Check(
+        "Discussion", f"{claim}, read as the joints' force magnitudes",
+        "the largest sum of the two joints' force magnitudes (same pattern) with the food on "
+        f"{' or '.join(INCISORS)}; {why}", top_mag.tooth in INCISORS,
+        f"highest with the food on {top_mag.tooth} ({top_mag.magnitude_sum_N:.0f} N)",
+        short='total joint load highest at incisors (magnitude)'))
     row = ours_t4[(ours_t4.parameter == "tmj_stiffness") & (ours_t4.location == "tooth")
                   & (ours_t4.direction == "retraction")].iloc[0]
     out.append(Check(

@@ -1,0 +1,93 @@
+"""Regression tests: today's verdicts on the paper's statements, pinned in one place.
+
+Each test here states what jawlab currently concludes about a claim of the paper (holds or
+not, an item's mark).  They can fail for two reasons: a bug, or a real change in the
+results (new physics, new rules); in the second case update the pinned verdict together with
+the book's prose and say so in the closing note.  The rules themselves (that they turn when
+the numbers do) are tested in tests/test_book.py.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from jawlab import experiments
+from jawlab.experiments import stiffness as stiff
+from jawlab.experiments.execute import LocalExecutor
+from jawlab.model.drawing import jaw_drawing
+from jawlab.model.inputs import paper_groups
+from jawlab.model.params import default_params
+from jawlab.paper import published
+from jawlab.paper import scorecard as rr
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    store = tmp_path_factory.mktemp("store")
+    ex = LocalExecutor(quiet=True)
+    params = default_params()
+    peaks = experiments.sweep(params, executor=ex, store_root=store)
+    loads = experiments.total_tmj_load(experiments.sweep_forces(params, executor=ex,
+                                                                store_root=store))
+    table, _ = experiments.contributions(params, executor=ex, store_root=store)
+    oat = experiments.oat(params, executor=ex, store_root=store).table4()
+    demo = experiments.stiffness_demo(params, factors=(0.25, 1.0, 4.0), executor=ex,
+                                      store_root=store)
+    return params, peaks, loads, table, oat, demo
+
+
+def _by_short(checks):
+    return {c.short or c.claim: c.holds for c in checks}
+
+
+def test_todays_verdicts_on_figs_2_to_4(results):
+    params, peaks, *_ = results
+    teeth = rr.teeth_front_to_back(params)
+    got = _by_short(rr.fig2_checks(peaks, teeth) + rr.fig34_checks(peaks, teeth))
+    assert got == {
+        "occlusal ≈ 3 × shearing": True, "forces rise posteriorly": True,
+        "distal teeth: right > left": True,
+        # Retraction exceeds protrusion at I1, I2 and C1.
+        "protrusion > retraction at every tooth": False,
+        # 24 of 40 cases: the retractive and rightward peaks are larger on the working side.
+        "contralateral joint higher": False,
+        "left joint varies little (occlusal)": False,
+        "left joint varies little (protrusive)": True,
+        "left joint varies little (retractive)": False,
+        "left joint varies little (to the left)": False,
+        "left joint varies little (to the right)": True,
+        "right joint varies little (occlusal)": True,
+        "right joint varies little (protrusive)": True,
+        "right joint varies little (retractive)": True,
+        "right joint varies little (to the left)": False,
+        "right joint varies little (to the right)": True,
+    }
+
+
+def test_todays_scorecard(results):
+    params, peaks, _, table, oat, _ = results
+    printed = published.table4()
+    checks = rr.paper_checks(params, peaks=peaks, drawing=jaw_drawing(params, "M1"),
+                             groups=paper_groups(), table4=oat, printed=printed,
+                             contributions=table)
+    card = rr.scorecard(checks).set_index("item")
+    assert card["mark"].to_dict() == {
+        "Table 1": "reproduced", "Table 2": "reproduced", "Table 3": "reproduced",
+        "Table 4": "partly",  # the food-stiffness row
+        "Fig. 1": "reproduced", "Fig. 2": "partly", "Fig. 3": "partly", "Fig. 4": "partly",
+        "Figs 3–4": "not reproduced", "Fig. 5": "reproduced", "Fig. 6": "partly",
+    }
+    assert card["checks"].sum() == len(checks)
+
+
+def test_todays_verdicts_on_the_discussion(results):
+    _, peaks, loads, _, oat, demo = results
+    got = _by_short(rr.discussion_checks(peaks, loads, oat, published.table4(),
+                                         stiff.stiffness_ranges(demo)))
+    assert got == {
+        "M1 occlusal force": True, "working side about half": True,
+        "total joint load highest at incisors (compression)": True,
+        "total joint load highest at incisors (magnitude)": False,  # highest at M3
+        "retraction sensitive to TMJ stiffness": True,
+        "food stiffness harmless": False, "reliability order": True,
+    }
