@@ -144,8 +144,10 @@ def _stagger_labels(ax, x: np.ndarray, y: np.ndarray, labels: Sequence[str], lim
         slots.append(ty)
         ax.annotate(labels[i], (x[i], y[i]), xytext=(0.04, ty), textcoords="axes fraction",
                     fontsize=7, ha="left", va="center", color="0.15",
-                    arrowprops={"arrowstyle": "-", "color": "0.55", "linewidth": 0.6,
-                                "shrinkA": 1, "shrinkB": 2})
+                    # Dark and dotted, drawn over the light grey intervals they cross.
+                    arrowprops={"arrowstyle": "-", "color": "0.1", "linewidth": 0.7,
+                                "linestyle": (0, (1, 1.5)), "shrinkA": 1, "shrinkB": 2},
+                    zorder=5)
 
 
 
@@ -162,7 +164,7 @@ def morris_figure(indices: pd.DataFrame, outputs: Sequence[tuple[str, str]],
     for ax, (loc, d) in zip(axes, outputs, strict=False):
         sub = indices[(indices.location == loc) & (indices.direction == d)]
         colours = [PARAMETER_COLOURS[input_group(p)] for p in sub.parameter]
-        ax.errorbar(sub.mu_star, sub.sigma, xerr=sub.mu_star_conf, fmt="none", ecolor="0.75",
+        ax.errorbar(sub.mu_star, sub.sigma, xerr=sub.mu_star_conf, fmt="none", ecolor="0.8",
                     elinewidth=0.8, zorder=1)
         ax.scatter(sub.mu_star, sub.sigma, c=colours, s=22, edgecolor="white", linewidth=0.4,
                    zorder=3)
@@ -182,7 +184,7 @@ def morris_figure(indices: pd.DataFrame, outputs: Sequence[tuple[str, str]],
     key = axes[n] if n < len(axes) else axes[-1]
     handles = parameter_handles() + [
         Line2D([], [], color="0.6", linestyle="--", label="σ = μ*"),
-        Line2D([], [], color="0.75", label="95 % interval of μ*")]
+        Line2D([], [], color="0.8", label="95 % interval of μ*")]
     key.legend(handles=handles, loc="center", fontsize=7.5, ncols=1, borderaxespad=0,
                handletextpad=0.3, labelspacing=0.35)
     return fig
