@@ -82,6 +82,10 @@ sphinx:
     bibtex_reference_style: author_year
     html_show_sourcelink: true
     nb_merge_streams: true
+    # Each page's computing code sits in one hidden cell under its parameters cell, behind
+    # one labelled toggle.
+    nb_code_prompt_show: "How this page computes (show the code)"
+    nb_code_prompt_hide: "How this page computes (hide the code)"
     html_theme_options:
       search_bar_text: "Search this book..."
       use_download_button: true

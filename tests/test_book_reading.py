@@ -1,0 +1,74 @@
+"""The built book as its readers read it: every figure and table numbered once, the
+paper's tables named as the paper's, one labelled code toggle per page, the intro's
+at-a-glance scorecard.  Skips until `make book` has built _build/html."""
+
+from __future__ import annotations
+
+import collections
+import html as htmllib
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+HTML = ROOT / "_build" / "html"
+PAGES = sorted((HTML / "notebooks").glob("*.html")) + sorted((HTML / "book").glob("*.html"))
+needs_html = pytest.mark.skipif(not (HTML / "index.html").is_file(),
+                                reason="the book is not built (run `make book`)")
+LABEL = re.compile(r"^(?:Fig\.|Table) [A-Z]?\d+\.")
+
+
+def _captions(page: Path) -> list[str]:
+    text = page.read_text("utf-8")
+    caps = re.findall(r"<figcaption>(.*?)</figcaption>", text, flags=re.S)
+    return [" ".join(htmllib.unescape(re.sub(r"<[^>]+>", "", c)).split()) for c in caps]
+
+
+def _prose(page: Path) -> str:
+    text = page.read_text("utf-8")
+    main = text[text.find('<main'):text.rfind('</main>')]
+    main = re.sub(r"<(script|style|pre|table|figure)\b.*?</\1>", " ", main, flags=re.S)
+    return " ".join(htmllib.unescape(re.sub(r"<[^>]+>", " ", main)).split())
+
+
+@needs_html
+def test_every_figure_and_table_is_numbered_and_no_label_is_used_twice():
+    seen = collections.defaultdict(list)
+    for page in PAGES:
+        for cap in _captions(page):
+            assert LABEL.match(cap), f"{page.name}: unnumbered caption {cap[:60]!r}"
+            seen[LABEL.match(cap).group(0)].append(page.name)
+    twice = {k: v for k, v in seen.items() if len(v) > 1}
+    assert not twice, twice
+    assert len(seen) > 50
+
+
+@needs_html
+def test_the_papers_tables_are_named_as_the_papers():
+    bare = []
+    for page in PAGES:
+        prose = _prose(page)
+        for m in re.finditer(r"(.{0,14})\bTables? \d", prose):
+            before = m.group(1)
+            if "paper's" not in before and "its " not in before[-9:]:
+                bare.append(f"{page.name}: ...{before}{m.group(0)[len(before):]}")
+    assert not bare, bare[:10]
+
+
+@needs_html
+def test_one_labelled_code_toggle_per_page():
+    for page in sorted((HTML / "notebooks").glob("*.html")):
+        text = page.read_text("utf-8")
+        toggles = re.findall(r"How this page computes \(show the code\)", text)
+        assert len(toggles) <= 1, f"{page.name}: {len(toggles)} code toggles"
+        assert "Show code cell source" not in text, page.name
+
+
+@needs_html
+def test_the_intro_shows_the_scorecard_and_the_differences():
+    intro = (HTML / "book" / "intro.html").read_text("utf-8")
+    assert "Where this edition differs from the paper" in intro
+    assert re.search(r"<table[^>]*jawlab-table", intro), "the at-a-glance scorecard"
+    for mark in ("reproduced", "partly"):
+        assert mark in intro
