@@ -29,7 +29,8 @@ def _prose(page: Path) -> str:
     text = page.read_text("utf-8")
     main = text[text.find('<main'):text.rfind('</main>')]
     main = re.sub(r"<(script|style|pre|table|figure)\b.*?</\1>", " ", main, flags=re.S)
-    return " ".join(htmllib.unescape(re.sub(r"<[^>]+>", " ", main)).split())
+    text = htmllib.unescape(re.sub(r"<[^>]+>", " ", main)).replace("\u2019", "'")
+    return " ".join(text.split())
 
 
 @needs_html
