@@ -106,6 +106,32 @@ def cmd_peaks(args: argparse.Namespace) -> None:
     _write(_format_frame(table, args.format), args.output)
 
 
+def cmd_equilibria(args: argparse.Namespace) -> None:
+    import tempfile
+
+    from jawlab.experiments.displacement import equilibria_table
+
+    params = _params(args)
+    params.tooth(args.tooth)
+    if args.threads is not None and args.threads < 1:
+        raise UsageError(f"--threads: must be at least 1, got {args.threads}")
+    if args.output not in (None, "-"):  # checked before the work: writable, not a folder
+        path = Path(args.output)
+        if path.is_dir():
+            raise UsageError(f"-o {args.output}: is a folder, not a file")
+        parent = path.parent
+        while not parent.exists():
+            parent = parent.parent
+        try:
+            with tempfile.TemporaryFile(dir=parent):
+                pass
+        except OSError:
+            raise UsageError(f"-o {args.output}: cannot write there ({parent} is not a "
+                             "writable folder)") from None
+    table = equilibria_table(params, args.tooth, args.solver, threads=args.threads)
+    _write(_format_frame(table, args.format), args.output)
+
+
 def _solver_names() -> tuple[str, ...]:
     from jawlab.solvers.registry import SOLVERS
 
@@ -335,6 +361,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", metavar="FILE",
                    help="write to FILE (default: standard output)")
     p.set_defaults(func=cmd_peaks)
+
+    p = sub.add_parser("equilibria",
+                       help="every muscle pattern's equilibrium at one tooth: forces, the "
+                       "displacements of the condyles and the bite point, the rotation")
+    _add_params_options(p)
+    p.add_argument("--tooth", default="M1", help="bite point (default M1)")
+    _add_solver_option(p)
+    p.add_argument("--format", choices=("table", "csv", "json"), default="table",
+                   help="output format (default table)")
+    p.add_argument("--threads", type=int, default=None, help="MuJoCo threads (default: all cores)")
+    p.add_argument("-o", "--output", metavar="FILE",
+                   help="write to FILE (default: standard output)")
+    p.set_defaults(func=cmd_equilibria)
 
     p = sub.add_parser("sweep", help="peaks at every tooth, tooth and both TMJs (Figs 2-4)")
     _add_params_options(p)
