@@ -253,3 +253,74 @@ def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, t
         out[f"tooth_max_{direction}"] = sub.percent.max()
         out[f"tooth_pub_max_{direction}"] = sub.published_percent.max()
     return out
+
+
+#: Travers et al. (2000), in vivo (optoelectronic jaw tracking of 27 adult women): the mean
+#: straight-line distance the condyles moved in maximum mouth opening (mm).
+TRAVERS2000_OPENING_MM = 11.9
+TRAVERS2000_SUBJECTS = 27
+
+
+def displacement_numbers(*, by_tooth, by_stiffness, tooth, tmj_stiffness, food_stiffness
+                         ) -> dict[str, Any]:
+    """Every number the peaks chapter's "How far the jaw moves" section cites, by glue name.
+
+    ``by_tooth`` and ``by_stiffness`` are the frames of
+    :class:`jawlab.experiments.displacement.DisplacementSummary` (mm and degrees);
+    ``tmj_stiffness`` and ``food_stiffness`` (N/m) the model's own.
+    """
+    import numpy as np
+
+    out: dict[str, Any] = {"disp_tooth": tooth, "disp_k_tmj": tmj_stiffness,
+                           "disp_k_food": food_stiffness}
+    peak = by_tooth[by_tooth.statistic == "peak"].set_index("tooth")
+    every = by_tooth[by_tooth.statistic == "all_muscles"].set_index("tooth")
+    condyles = ["condyle_left_mm", "condyle_right_mm"]
+    side = {"condyle_left_mm": "working-side (left)", "condyle_right_mm": "balancing-side (right)"}
+
+    at = peak.loc[tooth]
+    out["disp_cond_peak"] = float(at[condyles].max())
+    out["disp_cond_peak_side"] = side[at[condyles].astype(float).idxmax()]
+    out["disp_cond_force"] = out["disp_cond_peak"] / 1e3 * tmj_stiffness
+    out["disp_cond_all"] = float(every.loc[tooth, condyles].max())
+    out["disp_up_peak"] = float(at.condyle_up_mm)
+    out["disp_forward_peak"] = float(at.condyle_forward_mm)
+    out["disp_bite_peak"] = float(at.bite_mm)
+    out["disp_bite_all"] = float(every.loc[tooth, "bite_mm"])
+    out["disp_rot_peak"] = float(at.rotation_deg)
+    out["disp_rot_all"] = float(every.loc[tooth, "rotation_deg"])
+
+    teeth_cond = peak[condyles].max(axis=1)
+    out["disp_cond_teeth_min"] = float(teeth_cond.min())
+    out["disp_cond_teeth_max"] = float(teeth_cond.max())
+    out["disp_rot_teeth_max"] = float(peak.rotation_deg.max())
+    out["disp_rot_teeth_max_tooth"] = str(peak.rotation_deg.idxmax())
+    out["disp_bite_teeth_max"] = float(peak.bite_mm.max())
+
+    sp = by_stiffness[by_stiffness.statistic == "peak"]
+    tmj = sp[sp.parameter == "tmj_stiffness"].sort_values("tmj_stiffness")
+    food = sp[sp.parameter == "food_stiffness"].sort_values("food_stiffness")
+    for name, row in (("soft", tmj.iloc[0]), ("stiff", tmj.iloc[-1])):
+        out[f"disp_k_{name}"] = float(row.tmj_stiffness)
+        out[f"disp_cond_{name}"] = float(row[condyles].max())
+        out[f"disp_up_{name}"] = float(row.condyle_up_mm)
+        out[f"disp_forward_{name}"] = float(row.condyle_forward_mm)
+        out[f"disp_rot_{name}"] = float(row.rotation_deg)
+        # the joint force behind it (a zero-rest-length spring: force = K x displacement)
+        out[f"disp_force_{name}"] = out[f"disp_cond_{name}"] / 1e3 * out[f"disp_k_{name}"]
+    # Halving the joint stiffness about doubles the displacement: the joint force barely changes.
+    k = tmj.tmj_stiffness.to_numpy(dtype=float)
+    d = tmj[condyles].max(axis=1).to_numpy(dtype=float)
+    out["disp_slope"] = -float(np.polyfit(np.log(k), np.log(d), 1)[0])  # printed after "−"
+    out["disp_food_soft"] = float(food.iloc[0].food_stiffness)
+    out["disp_food_stiff"] = float(food.iloc[-1].food_stiffness)
+    out["disp_bite_food_soft"] = float(food.iloc[0].bite_mm)
+    out["disp_bite_food_stiff"] = float(food.iloc[-1].bite_mm)
+    food_cond = food[condyles].max(axis=1)
+    out["disp_cond_food_range"] = float(food_cond.max() - food_cond.min())
+
+    out["vivo_opening_mm"] = TRAVERS2000_OPENING_MM
+    out["vivo_subjects"] = TRAVERS2000_SUBJECTS
+    out["disp_soft_over_vivo"] = out["disp_cond_soft"] / TRAVERS2000_OPENING_MM
+    out["disp_up_pct"] = 100 * out["disp_up_peak"] / TRAVERS2000_OPENING_MM
+    return out

@@ -349,3 +349,63 @@ def comparison_figure(table: pd.DataFrame) -> Figure:
     ax.grid(axis="y", visible=False)
     fig.legend(loc="outside lower center", ncols=len(palette), fontsize=9, handletextpad=0.2)
     return fig
+
+
+# ------------------------------------------------------------------ how far the jaw moves
+DISPLACEMENT_STYLE: dict[str, dict] = {
+    "condyle_left_mm": {"color": "#0072B2", "marker": "o", "label": "Left condyle (working)"},
+    "condyle_right_mm": {"color": "#D55E00", "marker": "s", "label": "Right condyle (balancing)"},
+    "bite_mm": {"color": "#009E73", "marker": "^", "label": "Bite point"},
+}
+
+
+def displacement_figure(by_tooth: pd.DataFrame, by_stiffness: pd.DataFrame, *,
+                        reference_mm: float | None = None, reference_label: str = "") -> Figure:
+    """How far the jaw moves: the displacement (mm) of each condyle and of the bite point,
+    (a) with the food at each tooth, (b) against the TMJ stiffness and (c) the food
+    stiffness (``by_stiffness``: at one tooth); the peak over the patterns (solid) and the all-muscles pattern
+    (dashed).  ``reference_mm``: a measured condylar translation, drawn as a dotted line.
+    The frames are those of :class:`jawlab.experiments.displacement.DisplacementSummary`."""
+    fig, axes = plt.subplots(1, 3, figsize=(7.4, 3.5), sharey=True, layout="constrained",
+                             gridspec_kw={"width_ratios": [1.5, 1, 1]})
+    teeth = list(dict.fromkeys(by_tooth.tooth))
+    panels = [
+        (axes[0], by_tooth, None, "(a) Food at each tooth", "Food at (front → back)"),
+        (axes[1], by_stiffness[by_stiffness.parameter == "tmj_stiffness"], "tmj_stiffness",
+         "(b) TMJ stiffness", "TMJ stiffness (N/m)"),
+        (axes[2], by_stiffness[by_stiffness.parameter == "food_stiffness"], "food_stiffness",
+         "(c) Food stiffness", "Food stiffness (N/m)"),
+    ]
+    for ax, frame, xcol, title, xlabel in panels:
+        for statistic, dash in (("peak", "-"), ("all_muscles", "--")):
+            sub = frame[frame.statistic == statistic]
+            x = np.arange(len(sub)) if xcol is None else sub[xcol].to_numpy()
+            for column, style in DISPLACEMENT_STYLE.items():
+                ax.plot(x, sub[column], linestyle=dash, marker=style["marker"],
+                        color=style["color"], markersize=5 if dash == "-" else 3.5,
+                        linewidth=1.5 if dash == "-" else 1.0,
+                        markerfacecolor=style["color"] if dash == "-" else "white")
+        if reference_mm is not None:
+            ax.axhline(reference_mm, color="0.35", linestyle=":", linewidth=1.4)
+        if xcol is None:
+            ax.set_xticks(np.arange(len(teeth)), teeth, fontsize=8)
+        else:
+            ax.set_xscale("log")
+            levels = sorted(frame[xcol].unique())
+            ax.set_xticks(levels, [f"{v / 1e3:g}k" if v < 1e6 else f"{v / 1e6:g}M"
+                                   for v in levels], fontsize=8)
+            ax.minorticks_off()
+        ax.set_title(title, fontsize=9.5)
+        ax.set_xlabel(xlabel, fontsize=9)
+        ax.tick_params(axis="y", labelsize=8.5)
+    axes[0].set_ylabel("Displacement at equilibrium (mm)", fontsize=9)
+    axes[0].set_ylim(0, None)
+    handles = [Line2D([], [], color=s["color"], marker=s["marker"], label=s["label"])
+               for s in DISPLACEMENT_STYLE.values()]
+    handles += [Line2D([], [], color="0.2", linestyle="-", label="peak over the 256 patterns"),
+                Line2D([], [], color="0.2", linestyle="--", label="all eight muscles")]
+    if reference_mm is not None:
+        handles.append(Line2D([], [], color="0.35", linestyle=":", label=reference_label))
+    fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8,
+               handlelength=2.2, columnspacing=1.0)
+    return fig
