@@ -1,16 +1,33 @@
 # jawlab: `make book` builds the book, `make test` runs the tests.
-# Both create .venv from environment.lock on first use (hash-checked, pinned).
+# Both create $(VENV) (default .venv) from environment.lock on first use (hash-checked,
+# pinned), with $(PYTHON): `make test PYTHON=python3.12`, or beside the default venv
+# `make test PYTHON=python3.13 VENV=.venv-3.13`.  A venv made with another Python version
+# is recreated, never reused.
 
-PYTHON ?= python3
-VENV   := .venv
-PY     := $(VENV)/bin/python
-STAMP  := $(VENV)/.jawlab-installed
+PYTHON    ?= python3
+VENV      ?= .venv
+SUPPORTED := 3.11 3.12 3.13
+PYVER     := $(shell $(PYTHON) -c 'import sys; print("%d.%d" % sys.version_info[:2])' 2>/dev/null)
+PY        := $(VENV)/bin/python
+STAMP     := $(VENV)/.jawlab-installed-py$(PYVER)
 
-.PHONY: test book lint bench lock clean
+# An unsupported or missing Python stops here, in one line, before anything is created.
+ifneq ($(filter-out lock clean,$(or $(MAKECMDGOALS),venv)),)
+ifeq ($(filter $(PYVER),$(SUPPORTED)),)
+$(error jawlab needs Python 3.11, 3.12 or 3.13, but PYTHON=$(PYTHON) is $(if $(PYVER),Python $(PYVER),not runnable); pick one with e.g. make test PYTHON=python3.12)
+endif
+endif
 
+.PHONY: venv test book lint bench lock clean
+
+venv: $(STAMP)
+
+# --no-deps: the lock is the whole environment for each Python, markers included (labmaze,
+# which dm-control lists but jawlab never imports, has no wheel for 3.13 and is left out there).
 $(STAMP): environment.lock pyproject.toml
-	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check --require-hashes -r environment.lock
+	@if [ -x $(PY) ]; then echo "recreating $(VENV) (it has Python $$($(PY) -c 'import sys; print("%d.%d" % sys.version_info[:2])' 2>/dev/null || echo '?'), or an older lock) with Python $(PYVER)"; fi
+	$(PYTHON) -m venv --clear $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check --require-hashes --no-deps -r environment.lock
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
@@ -26,10 +43,15 @@ book: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/solvers.py
 
-# Re-pin every dependency (needs network and uv); commit the result.
+# Re-pin every dependency (needs network and uv); commit the result.  One universal lock for
+# Python 3.11-3.13 on every platform PyPI has wheels for, with environment markers; pins
+# already in environment.lock are kept where they still resolve (add --upgrade to bump).
+# The override drops dm-control's labmaze on 3.13 (its last release, 1.0.6, has no cp313
+# wheel and its sdist needs Bazel); dm_control.mjcf, all jawlab uses, does not import it.
 lock:
-	uv pip compile --python-version 3.11 --python-platform x86_64-manylinux_2_28 \
-	  --generate-hashes --custom-compile-command "make lock" requirements.in -o environment.lock
+	echo "labmaze ; python_full_version < '3.13'" | \
+	uv pip compile --universal --python-version 3.11 --no-python-downloads --generate-hashes \
+	  --override /dev/stdin --custom-compile-command "make lock" requirements.in -o environment.lock
 
 clean:
 	rm -rf _build out .pytest_cache
