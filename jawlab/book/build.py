@@ -576,7 +576,11 @@ def rerun(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, An
     shutil.rmtree(target, ignore_errors=True)
     shutil.move(built, target)  # the pages; the sources the log names stay in .pages
     log = outdir / "jupyter-book.log"
-    log.write_text(log.read_text("utf-8").replace(str(built), str(target)), "utf-8")
+    text = log.read_text("utf-8")
+    # Sphinx names the output folder absolutely or relative to the working directory.
+    for where in {str(built), os.path.relpath(built)}:
+        text = text.replace(where, str(target))
+    log.write_text(text, "utf-8")
     warnings = sum("WARNING" in line for line in output.splitlines())
     if warnings:
         print(f"jawlab: {warnings} warning(s) while building the pages; see "
