@@ -349,3 +349,57 @@ def comparison_figure(table: pd.DataFrame) -> Figure:
     ax.grid(axis="y", visible=False)
     fig.legend(loc="outside lower center", ncols=len(palette), fontsize=9, handletextpad=0.2)
     return fig
+
+
+#: Colours of the kernel's reference solvers (Okabe-Ito), for :func:`kernel_agreement_figure`.
+REFERENCE_COLOURS = {"static": "#0072B2", "dynamic": "#D55E00"}
+
+
+def kernel_agreement_figure(agreement: pd.DataFrame, teeth: Sequence[str],
+                            tolerance: float | None = None,
+                            tolerance_label: str = "") -> Figure:
+    """The compiled kernel against the MuJoCo solvers (the table of
+    :func:`jawlab.experiments.validation.kernel_agreement`): left, the cumulative
+    distribution of the per-case largest |kernel - reference| force component (N, log
+    axis) for each reference solver; right, its median (open) and maximum (filled) at each
+    tooth.  ``tolerance``: a vertical line (e.g. the kernel's stated agreement)."""
+    import seaborn as sns
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(7.4, 3.9), layout="constrained",
+                                      sharex=True, width_ratios=(1.15, 1))
+    values = agreement.assign(
+        max_abs_diff_N=agreement["max_abs_diff_N"].clip(lower=np.finfo(float).tiny))
+    references = list(dict.fromkeys(values["reference"]))
+    colours = {r: REFERENCE_COLOURS.get(r, f"C{i}") for i, r in enumerate(references)}
+    handles = []
+    y = np.arange(len(teeth))[::-1]
+    for k, ref in enumerate(references):
+        sub = values[values.reference == ref]
+        sns.ecdfplot(x=sub["max_abs_diff_N"], log_scale=True, ax=left, color=colours[ref])
+        g = sub.groupby("tooth")["max_abs_diff_N"]
+        med, top = g.median().reindex(teeth), g.max().reindex(teeth)
+        off = y + 0.12 * (1 - 2 * k) if len(references) == 2 else y
+        right.hlines(off, med, top, color=colours[ref], linewidth=1.2, alpha=0.6)
+        right.plot(med, off, "o", mfc="white", color=colours[ref], markersize=5)
+        right.plot(top, off, "o", color=colours[ref], markersize=5)
+        handles.append(Line2D([], [], color=colours[ref], marker="o", markersize=5,
+                              label=f"kernel − {ref} ({len(sub):,} cases)"))
+    left.set_title("Cumulative distribution, all cases")
+    left.set_ylabel("Fraction of cases")
+    right.set_yticks(y, list(teeth))
+    right.set_ylabel("Food at")
+    right.set_title("Median (open), maximum (filled)")
+    right.grid(axis="y", visible=False)
+    for ax in (left, right):
+        ax.set_xlabel("")
+        if tolerance is not None:
+            ax.axvline(tolerance, color="0.3", linestyle=":", linewidth=1.2)
+        ax.tick_params(labelsize=8.5)
+        ax.yaxis.label.set_size(9.5)
+    if tolerance is not None and tolerance_label:
+        handles.append(Line2D([], [], color="0.3", linestyle=":", linewidth=1.2,
+                              label=tolerance_label))
+    fig.supxlabel("Largest |kernel − reference| force component in a case (N)", fontsize=9.5)
+    fig.legend(handles=handles, loc="outside upper center", ncols=len(handles), fontsize=8,
+               handletextpad=0.4, columnspacing=1.2)
+    return fig
