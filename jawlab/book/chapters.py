@@ -253,3 +253,48 @@ def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, t
         out[f"tooth_max_{direction}"] = sub.percent.max()
         out[f"tooth_pub_max_{direction}"] = sub.published_percent.max()
     return out
+
+
+def kernel_validation_numbers(*, agreement, n_sets, seed, n_inputs, tolerance, seconds
+                              ) -> dict[str, Any]:
+    """Every number and phrase the validation page's section on the compiled kernel
+    cites, by glue name (``kv_...``): ``agreement`` is
+    :func:`jawlab.experiments.validation.kernel_agreement`'s table (one row per reference
+    solver, parameter set, tooth and pattern), ``n_sets``/``seed`` its sample,
+    ``n_inputs`` the inputs varied, ``tolerance`` the kernel's stated agreement (N) and
+    ``seconds`` what the section took to compute."""
+    from jawlab.book.pages import plain_number
+    from jawlab.model.names import LOCATION_SHORT, in_sentence, side_label
+    from jawlab.model.patterns import ACTUATORS
+
+    out: dict[str, Any] = {}
+    out["kv_sets"] = n_sets
+    out["kv_seed"] = seed
+    out["kv_inputs"] = n_inputs
+    out["kv_teeth"] = agreement.tooth.nunique()
+    out["kv_tolerance"] = plain_number(tolerance)
+    out["kv_seconds"] = float(seconds)
+    out["kv_largest_force"] = float(agreement.largest_force_N.max())
+    out["kv_equilibria"] = len(agreement)
+    for ref, rows in agreement.groupby("reference", sort=False):
+        worst = rows.loc[rows.max_abs_diff_N.idxmax()]
+        out[f"kv_{ref}_sets"] = rows.set.nunique()
+        out[f"kv_{ref}_cases"] = len(rows)
+        out[f"kv_{ref}_max"] = sci_text(worst.max_abs_diff_N)
+        out[f"kv_{ref}_median"] = sci_text(rows.max_abs_diff_N.median())
+        out[f"kv_{ref}_p95"] = sci_text(rows.max_abs_diff_N.quantile(0.95))
+        out[f"kv_{ref}_above"] = int((rows.max_abs_diff_N > tolerance).sum())
+        out[f"kv_{ref}_margin"] = sci_text(tolerance / worst.max_abs_diff_N, 1)
+        out[f"kv_{ref}_relative"] = sci_text(worst.max_abs_diff_N / rows.largest_force_N.max(), 1)
+        out[f"kv_{ref}_tooth"] = worst.tooth
+        out[f"kv_{ref}_set"] = int(worst.set)
+        out[f"kv_{ref}_pattern"] = int(worst.pattern)
+        active = [a for k, a in enumerate(ACTUATORS) if (int(worst.pattern) >> k) & 1]
+        out[f"kv_{ref}_muscles"] = (", ".join(in_sentence(side_label(a)) for a in active)
+                                    or "no muscle")
+        out[f"kv_{ref}_location"] = in_sentence(LOCATION_SHORT[worst.worst_location])
+        out[f"kv_{ref}_force"] = float(worst.largest_force_N)
+        out[f"kv_{ref}_verdict"] = (
+            "no case exceeds it" if out[f"kv_{ref}_above"] == 0 else
+            f"{out[f'kv_{ref}_above']:,} of the {len(rows):,} cases exceed it")
+    return out

@@ -62,7 +62,8 @@ def kernel_agreement(params: JawParams, n_sets: int, seed: int, *,
     the MuJoCo solvers run (default: this process, every core); every solve is kept in
     the results store.
 
-    One row per (reference solver, set, tooth, pattern) - the columns of :data:`COLUMNS`:
+    One row per (reference solver, set, tooth, pattern) - the columns of :data:`COLUMNS`,
+    sets numbered from 1 in the sample's order:
     the largest absolute difference between the kernel's and the reference's force
     components (N) over all nine, the largest at each location, the location where it
     is largest, and the largest force magnitude the reference finds in that case (N).
@@ -100,7 +101,7 @@ def _differences(kernel: CaseResults, ref: CaseResults, name: str, n_teeth: int
     patterns = np.tile(np.arange(n_patterns), n)
     return pd.DataFrame({
         "reference": name,
-        "set": np.repeat(np.arange(n) // n_teeth, n_patterns),
+        "set": np.repeat(np.arange(n) // n_teeth + 1, n_patterns),
         "tooth": np.repeat([t for _, t in ref.cases], n_patterns),
         "pattern": patterns,
         "pattern_name": [pattern_name(p) for p in patterns],
@@ -126,3 +127,20 @@ def agreement_summary(agreement: pd.DataFrame, teeth: Sequence[str] | None = Non
         out = out.sort_values(["reference", "tooth"], key=lambda s: s.map(
             refs if s.name == "reference" else order), ignore_index=True)
     return out
+
+
+def worst_per_set(agreement: pd.DataFrame) -> pd.DataFrame:
+    """Per reference solver, parameter set and tooth: the row of the pattern with the
+    largest difference (a short table of :func:`kernel_agreement`'s, for download)."""
+    idx = agreement.groupby(["reference", "set", "tooth"], sort=False)["max_abs_diff_N"].idxmax()
+    return agreement.loc[idx.to_numpy()].reset_index(drop=True)
+
+
+def sample_table(n_sets: int, seed: int, inputs: str | Sequence = "all") -> pd.DataFrame:
+    """The parameter sets of :func:`agreement_sample` as a table: ``set`` (numbered from
+    1, as in :func:`kernel_agreement`) and one column per input, in the problem's sampled units (log10 N/m for a stiffness)."""
+    factors = gsa.factors_for(inputs)
+    X = agreement_sample(n_sets, seed, factors)
+    table = pd.DataFrame(X, columns=[f.name for f in factors])
+    table.insert(0, "set", np.arange(1, n_sets + 1))
+    return table
