@@ -2,6 +2,8 @@
 processes or dask) and a results store, the tooth sweep, muscle contributions, the
 one-at-a-time design, the global analyses, the stiffness demonstration and how far
 the jaw moves (the displacements at equilibrium).
+one-at-a-time design, the global analyses, the stiffness demonstration and the compiled
+kernel's check against MuJoCo.
 
 Imports :mod:`jawlab.model` and :mod:`jawlab.solvers`.
 """
@@ -18,11 +20,12 @@ from jawlab.experiments.execute import DaskExecutor, LocalExecutor, make_executo
 from jawlab.experiments.oat import OATResult, oat, peaks_long, table4_from_peaks, table4_from_raw
 from jawlab.experiments.stiffness import stiffness_demo
 from jawlab.experiments.sweep import sweep, sweep_forces, total_tmj_load
+from jawlab.experiments.validation import agreement_summary, kernel_agreement
 
 __all__ = [
-    "OAT_PARAMETERS", "P_ENTER", "P_REMOVE", "CaseResults", "DaskExecutor", "LocalExecutor",
-    "DisplacementSummary", "OATResult", "ParameterSet", "RunStats", "contributions",
-    "displacement_summary", "equilibria_table", "make_executor", "oat",
-    "oat_design", "peaks_long", "solve_cases", "stiffness_demo", "sweep", "sweep_forces",
-    "table4_from_peaks", "table4_from_raw", "total_tmj_load",
+    "OAT_PARAMETERS", "P_ENTER", "P_REMOVE", "agreement_summary", "CaseResults",
+    "contributions", "DaskExecutor", "displacement_summary", "DisplacementSummary",
+    "equilibria_table", "kernel_agreement", "LocalExecutor", "make_executor", "oat",
+    "oat_design", "OATResult", "ParameterSet", "peaks_long", "RunStats", "solve_cases",
+    "stiffness_demo", "sweep", "sweep_forces", "total_tmj_load",
 ]
