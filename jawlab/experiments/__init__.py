@@ -27,5 +27,6 @@ __all__ = [
     "contributions", "DaskExecutor", "displacement_summary", "DisplacementSummary",
     "equilibria_table", "kernel_agreement", "LocalExecutor", "make_executor", "oat",
     "oat_design", "OATResult", "ParameterSet", "peaks_long", "RunStats", "solve_cases",
-    "stiffness_demo", "sweep", "sweep_forces", "total_tmj_load",
+    "stiffness_demo", "sweep", "sweep_forces", "table4_from_peaks", "table4_from_raw",
+    "total_tmj_load",
 ]
