@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -175,5 +176,6 @@ def test_the_rerun_log_names_folders_that_exist(tmp_path):
     staged = [w for w in log.split() if "/.pages/" in w]
     assert staged, "the log names the staged sources"
     for word in staged[:20]:
-        path = Path(word.strip("'\":,()[]"))
+        word = re.sub(r"\x1b\[[0-9;]*m", "", word)  # colour codes
+        path = Path(re.sub(r":\d+$", "", word.strip("'\":,()[]")))
         assert path.exists() or path.parent.exists(), word
