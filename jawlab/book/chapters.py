@@ -323,6 +323,7 @@ def displacement_numbers(*, by_tooth, by_stiffness, tooth, tmj_stiffness, food_s
     out["vivo_subjects"] = TRAVERS2000_SUBJECTS
     out["disp_soft_over_vivo"] = out["disp_cond_soft"] / TRAVERS2000_OPENING_MM
     out["disp_up_pct"] = 100 * out["disp_up_peak"] / TRAVERS2000_OPENING_MM
+    return out
 
 
 def kernel_validation_numbers(*, agreement, n_sets, seed, n_inputs, tolerance, seconds

@@ -408,6 +408,7 @@ def displacement_figure(by_tooth: pd.DataFrame, by_stiffness: pd.DataFrame, *,
         handles.append(Line2D([], [], color="0.35", linestyle=":", label=reference_label))
     fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8,
                handlelength=2.2, columnspacing=1.0)
+    return fig
 
 
 #: Colours of the kernel's reference solvers (Okabe-Ito), for :func:`kernel_agreement_figure`.
