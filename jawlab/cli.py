@@ -267,6 +267,79 @@ def cmd_sensitivity_global(args: argparse.Namespace) -> None:
             f"{len(factors)} inputs)", args)
 
 
+# ---- optimize: graded activation (maxforce) and muscle recruitment (recruit)
+def _target_force(text: str) -> list[float]:
+    import math
+
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise UsageError(f"--force {text}: give three numbers FX,FY,FZ in N, e.g. 0,500,0")
+    return values
+
+
+def cmd_optimize_maxforce(args: argparse.Namespace) -> None:
+    from jawlab.experiments import max_forces
+
+    params = _params(args)
+    params.tooth(args.tooth)
+    out = _out_dir(args.out)
+    table = max_forces(params, args.tooth, solver=args.solver)
+    make_out_dir(out)
+    table.to_csv(out / "maxforce.csv", index=False, float_format="%.6f")
+    _report(f"wrote {out / 'maxforce.csv'} (largest vertex gap {table.gap_N.max():.3f} N)", args)
+
+
+def cmd_optimize_recruit(args: argparse.Namespace) -> None:
+    from jawlab.experiments import recruit
+
+    params = _params(args)
+    params.tooth(args.tooth)
+    target = _target_force(args.force)
+    out = _out_dir(args.out)
+    table = recruit(params, args.tooth, target, criterion=args.criterion, solver=args.solver)
+    make_out_dir(out)
+    table.to_csv(out / "recruit.csv", index=False, float_format="%.6f")
+    _report(f"wrote {out / 'recruit.csv'} ({args.criterion} {table.objective[0]:.4f})", args)
+
+
+def _register_optimize(sub) -> None:
+    from jawlab.solvers.registry import DEFAULT_SOLVER
+
+    opt = sub.add_parser("optimize", help="graded activations: the largest forces over "
+                         "[0, 1]^8, and the least-effort muscle recruitment for a bite force")
+    opt_sub = opt.add_subparsers(dest="problem", required=True, metavar="PROBLEM")
+    solver_help = ("solver the optima are reported by (the search runs on the kernel): "
+                   "static, MuJoCo Newton, the reference; kernel, the compiled numba Newton "
+                   f"(default {DEFAULT_SOLVER})")
+    for name, helptext, filename in (
+            ("maxforce", "largest force at the tooth and each TMJ in each direction over "
+             "graded activations, against the best of the 256 on/off patterns", "maxforce.csv"),
+            ("recruit", "activations that put a given force on the food with the least "
+             "effort", "recruit.csv")):
+        p = opt_sub.add_parser(name, help=helptext)
+        _add_params_options(p)
+        p.add_argument("--tooth", default="M1", help="bite point (default M1)")
+        if name == "recruit":
+            p.add_argument("--force", required=True, metavar="FX,FY,FZ",
+                           help="target force of the tooth on the food in N on the paper's "
+                           "axes (x left, y up, z anterior), e.g. 0,500,0; write "
+                           "--force=-50,400,0 when FX is negative")
+            p.add_argument("--criterion", choices=("sumsq", "minmax"), default="sumsq",
+                           help="effort minimised: sumsq, the sum of squared activations; "
+                           "minmax, the largest activation (AnyBody's criterion) "
+                           "(default sumsq)")
+        p.add_argument("--solver", choices=("static", "kernel"), default=DEFAULT_SOLVER,
+                       help=solver_help)
+        p.add_argument("--out", metavar="DIR", default="results/optimize",
+                       help=f"output folder for {filename} (default results/optimize)")
+        p.add_argument("--quiet", action="store_true", help="no summary line")
+        p.set_defaults(func=cmd_optimize_maxforce if name == "maxforce"
+                       else cmd_optimize_recruit)
+
+
 def _add_ranges_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ranges", metavar="FILE", default=None,
                    help="TOML file of input ranges merged onto jawlab's (the paper's Table 3, "
@@ -377,6 +450,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output folder (table4.csv, peaks.csv, design.csv, raw.npz)")
     p.set_defaults(func=cmd_sensitivity_oat)
     _register_global(sens_sub)
+    _register_optimize(sub)
 
     from jawlab.book.build import add_notebook_command
 
