@@ -309,10 +309,12 @@ AnyBody's criterion; among its optima, the one of least sum of squares).
     starts = [_linear_start(search, target), np.full(_N, 0.5),
               *(rng.random(_N) for _ in range(RANDOM_STARTS))]
     best = None
-    for x0 in starts:
+    for i, x0 in enumerate(starts):
         found = _recruit_once(search, target, criterion, x0, scale)
         if found and found[2] < TARGET_TOL and (best is None or found[0] < best[0] - 1e-12):
             best = found
+        if i == 0 and best is None:  # the linearised start missed: is the target in reach?
+            _unreachable(params, tooth, target, search, only_beyond=True)
     if best is None:
         _unreachable(params, tooth, target, search)
     objective, a, _ = best
@@ -332,9 +334,14 @@ AnyBody's criterion; among its optima, the one of least sum of squares).
     return pd.DataFrame([row])
 
 
-def _unreachable(params: JawParams, tooth: str, target: np.ndarray, search: _Search):
+def _unreachable(params: JawParams, tooth: str, target: np.ndarray, search: _Search,
+                 only_beyond: bool = False):
+    """Raise the one-line refusal of ``target``; ``only_beyond``: only if it is beyond
+    the reach along its direction (then return if it is not)."""
     size = float(np.linalg.norm(target))
     if size == 0:
+        if only_beyond:
+            return
         raise NotSettledError(f"no activation at {tooth} leaves zero force on the food "
                               "(the jaw's weight rests on it); try a small occlusal force")
     largest = reach(params, tooth, target, search=search)
@@ -348,6 +355,8 @@ def _unreachable(params: JawParams, tooth: str, target: np.ndarray, search: _Sea
             f"the target {size:.2f} N is beyond the muscles' reach at {tooth}: the largest "
             f"force the tooth can put on the food along ({unit}) is {largest:.2f} N; try a "
             "smaller force in that direction")
+    if only_beyond:
+        return
     raise NotSettledError(
         f"no activation at {tooth} found that puts the target {size:.2f} N on the food "
         f"(the largest force along ({unit}) is {largest:.2f} N); try a slightly different "

@@ -1,0 +1,288 @@
+"""Graded activations (``jawlab optimize maxforce``) and muscle recruitment (``jawlab
+optimize recruit``): the optima are at least the vertices, reproduce with MuJoCo static,
+hit their targets, and are no worse than an independent solution of the same problem
+(another optimiser on the numpy balance, with its own Newton equilibrium)."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.optimize import BFGS, Bounds, LinearConstraint, NonlinearConstraint, minimize
+
+from jawlab.cli import main
+from jawlab.experiments import max_forces, recruit
+from jawlab.experiments.optimize import ACTIVATION_COLUMNS, _Search, reach
+from jawlab.model.directions import DIRECTIONS, LOCATIONS
+from jawlab.model.patterns import ACTUATORS, activations
+from jawlab.solvers import balance, kernel
+from jawlab.solvers.registry import solve_cases_now
+
+MAXFORCE_COLUMNS = ["location", "direction", "vertex_N", "graded_N", "gap_N",
+                    *(f"a_{a}" for a in ACTUATORS)]
+RECRUIT_COLUMNS = ["target_x_N", "target_y_N", "target_z_N", "food_x_N", "food_y_N",
+                   "food_z_N", "objective", "tmj_left_x_N", "tmj_left_y_N", "tmj_left_z_N",
+                   "tmj_right_x_N", "tmj_right_y_N", "tmj_right_z_N",
+                   *(f"a_{a}" for a in ACTUATORS)]
+
+
+@pytest.fixture(scope="module")
+def graded(params):
+    """maxforce at M1 (the vertices are optimal there) and P3 (they are not quite)."""
+    return {t: max_forces(params, t, solver="kernel") for t in ("M1", "P3")}
+
+
+@pytest.fixture(scope="module")
+def half_bite(graded):
+    """50 % of the largest occlusal force at M1, straight up."""
+    top = graded["M1"].set_index(["location", "direction"]).loc[("tooth", "occlusion")]
+    return np.array([0.0, 0.5 * top.graded_N, 0.0])
+
+
+@pytest.fixture(scope="module")
+def recruited(params, half_bite):
+    return {c: recruit(params, "M1", half_bite, criterion=c) for c in ("sumsq", "minmax")}
+
+
+def _value(forces: np.ndarray, location: str, direction: str) -> np.ndarray:
+    axis, sign = DIRECTIONS[direction]
+    return sign * forces[..., LOCATIONS.index(location), axis]
+
+
+# ------------------------------------------------------------------ the gradient
+def test_the_sensitivity_gradient_matches_finite_differences(params):
+    search = _Search(params, "P3")
+    rng = np.random.default_rng(3)
+    for a in (rng.random(8), activations([0b10101101])[0]):
+        forces, grad = search.sensitivity(a)
+        h = 1e-6
+        fd = np.empty_like(grad)
+        for k in range(8):
+            up, down = a.copy(), a.copy()
+            up[k], down[k] = min(a[k] + h, 1), max(a[k] - h, 0)
+            fd[..., k] = ((search.solve(up)[0] - search.solve(down)[0])[0]
+                          / (up[k] - down[k]))
+        assert np.abs(fd - grad).max() < 1e-4 * max(1.0, np.abs(grad).max())
+
+
+# ------------------------------------------------------------------ maxforce
+def test_maxforce_reports_every_location_and_direction(graded):
+    for table in graded.values():
+        assert list(table.columns) == MAXFORCE_COLUMNS
+        assert list(zip(table.location, table.direction, strict=True)) == [
+            (loc, d) for loc in LOCATIONS for d in DIRECTIONS]
+        assert table[["vertex_N", "graded_N", "gap_N"]].notna().all().all()
+
+
+def test_graded_is_at_least_the_vertex_in_every_row(graded):
+    for table in graded.values():
+        assert (table.graded_N >= table.vertex_N).all()
+        np.testing.assert_allclose(table.gap_N, table.graded_N - table.vertex_N, atol=1e-9)
+        acts = table[list(ACTIVATION_COLUMNS)].to_numpy()
+        assert ((acts >= 0) & (acts <= 1)).all()
+
+
+def test_the_vertex_column_is_the_peak_over_the_256_patterns(params, graded):
+    for tooth, table in graded.items():
+        peaks = kernel.peak_forces(kernel.pack_params(params, tooth)[None], activations())[0]
+        np.testing.assert_allclose(table.vertex_N, peaks.ravel(), atol=1e-9)
+
+
+def test_the_activations_reproduce_graded_with_mujoco_static(params, graded):
+    for tooth, table in graded.items():
+        (eq,) = solve_cases_now([(params, tooth)], table[list(ACTIVATION_COLUMNS)].to_numpy(),
+                                solver="static")
+        forces = np.stack([eq.food, eq.tmj_left, eq.tmj_right], axis=1)
+        for i, row in enumerate(table.itertuples()):
+            assert abs(_value(forces[i], row.location, row.direction) - row.graded_N) < 0.01
+
+
+def test_graded_beats_the_vertices_where_they_are_not_optimal(params, graded):
+    """At P3 the best vertex for the right TMJ's rightward force has a muscle pulling the
+    wrong way at the margin: the optimum is inside the box and above every vertex; and
+    no random point of the box beats any reported optimum."""
+    p3 = graded["P3"]
+    assert p3.gap_N.max() > 0.1
+    best = p3.loc[p3.gap_N.idxmax()]
+    a = best[list(ACTIVATION_COLUMNS)].to_numpy(dtype=float)
+    assert ((a > 1e-6) & (a < 1 - 1e-6)).any()
+    for tooth, table in graded.items():
+        sample = np.random.default_rng(7).random((4000, 8))
+        sample = np.where(sample < 0.2, 0.0, np.where(sample > 0.8, 1.0, sample))
+        forces, _ = _Search(params, tooth).solve(sample)
+        for row in table.itertuples():
+            assert _value(forces, row.location, row.direction).max() <= row.graded_N + 1e-6
+
+
+# ------------------------------------------------------------------ recruit
+def _equilibrium(geom, a, start=None):
+    """The numpy balance's own Newton equilibrium (not the kernel, not MuJoCo): qpos (7,)."""
+    qpos = np.r_[geom["c0"][0], 1.0, 0.0, 0.0, 0.0] if start is None else start.copy()
+    for _ in range(50):
+        f, m, jac = balance.wrench_and_stiffness(geom, qpos[None, None], a[None])
+        wrench = np.r_[f[0, 0], m[0, 0]]
+        if np.abs(wrench).max() < 1e-9:
+            return qpos
+        dx = -np.linalg.solve(jac[0, 0], wrench)
+        qpos[:3] += dx[:3]
+        angle = np.linalg.norm(dx[3:])
+        axis = dx[3:] / angle if angle > 0 else np.zeros(3)
+        w1, v1 = np.cos(angle / 2), np.sin(angle / 2) * axis  # world-frame increment first
+        w2, v2 = qpos[3], qpos[4:]
+        qpos[3:] = np.r_[w1 * w2 - v1 @ v2, w1 * v2 + w2 * v1 + np.cross(v1, v2)]
+        qpos[3:] /= np.linalg.norm(qpos[3:])
+    raise AssertionError("the numpy Newton did not converge")
+
+
+def _independent(params, tooth, target, criterion, starts):
+    """The same problem by trust-constr, finite-difference gradients, on the numpy balance."""
+    geom = balance.geometry([(params, tooth)])
+
+    def food(a):
+        q = _equilibrium(geom, np.clip(a[:8], 0, 1))
+        return balance.spring_forces(params, tooth, q[None])["food"][0]
+
+    scale = np.linalg.norm(target)
+    best = np.inf
+    for x0 in starts:
+        n = 8 if criterion == "sumsq" else 9
+        on_target = NonlinearConstraint(lambda x: (food(x) - target) / scale, 0, 0,
+                                        jac="2-point", hess=BFGS(exception_strategy="skip_update"))
+        if criterion == "sumsq":
+            fun, jac, hess = (lambda x: x @ x), (lambda x: 2 * x), (lambda x: 2 * np.eye(8))
+            cons = [on_target]
+        else:
+            x0 = np.r_[x0, x0.max()]
+            fun, jac = (lambda x: x[8]), (lambda x: np.r_[np.zeros(8), 1.0])
+            hess = lambda x: np.zeros((9, 9))  # noqa: E731
+            cons = [on_target,
+                    LinearConstraint(np.hstack([-np.eye(8), np.ones((8, 1))]), 0, np.inf)]
+        bounds = Bounds(np.zeros(n), np.ones(n))
+        res = minimize(fun, x0, jac=jac, hess=hess, method="trust-constr", constraints=cons,
+                       bounds=bounds, options={"maxiter": 300, "gtol": 1e-8, "xtol": 1e-10})
+        a = np.clip(res.x[:8], 0, 1)
+        if np.abs(food(a) - target).max() < 1e-3:
+            best = min(best, float(a @ a) if criterion == "sumsq" else float(a.max()))
+    return best
+
+
+def test_recruit_hits_the_target_and_writes_its_columns(recruited, half_bite):
+    for table in recruited.values():
+        assert list(table.columns) == RECRUIT_COLUMNS and len(table) == 1
+        row = table.iloc[0]
+        food = row[["food_x_N", "food_y_N", "food_z_N"]].to_numpy(dtype=float)
+        np.testing.assert_allclose(row[["target_x_N", "target_y_N", "target_z_N"]].to_numpy(
+            dtype=float), half_bite)
+        assert np.abs(food - half_bite).max() < 0.01  # solved again by MuJoCo static
+        a = row[list(ACTIVATION_COLUMNS)].to_numpy(dtype=float)
+        assert ((a >= 0) & (a <= 1)).all()
+
+
+def test_recruit_joint_forces_are_mujoco_statics(params, recruited):
+    for table in recruited.values():
+        row = table.iloc[0]
+        (eq,) = solve_cases_now([(params, "M1")],
+                                row[list(ACTIVATION_COLUMNS)].to_numpy(dtype=float)[None])
+        for joint, force in (("tmj_left", eq.tmj_left[0]), ("tmj_right", eq.tmj_right[0])):
+            got = row[[f"{joint}_{c}_N" for c in "xyz"]].to_numpy(dtype=float)
+            assert np.abs(got - force).max() < 1e-6
+
+
+def test_minmax_is_no_more_than_sumsqs_largest_activation(recruited):
+    sumsq, minmax = (recruited[c].iloc[0] for c in ("sumsq", "minmax"))
+    a_sumsq = sumsq[list(ACTIVATION_COLUMNS)].to_numpy(dtype=float)
+    a_minmax = minmax[list(ACTIVATION_COLUMNS)].to_numpy(dtype=float)
+    assert minmax.objective == pytest.approx(a_minmax.max())
+    assert sumsq.objective == pytest.approx(a_sumsq @ a_sumsq)
+    assert minmax.objective <= a_sumsq.max() + 1e-9
+    assert sumsq.objective <= a_minmax @ a_minmax + 1e-9
+
+
+def test_recruit_is_no_worse_than_an_independent_solution(params, half_bite, recruited):
+    rng = np.random.default_rng(11)
+    starts = [np.full(8, 0.5), rng.random(8)]
+    for criterion, table in recruited.items():
+        ours = float(table.objective.iloc[0])
+        theirs = _independent(params, "M1", half_bite, criterion, starts)
+        assert np.isfinite(theirs)
+        assert ours <= theirs + 1e-4, (criterion, ours, theirs)
+
+
+def test_sumsq_satisfies_the_optimality_conditions(params, half_bite, recruited):
+    """KKT, with the constraint's Jacobian by finite differences of the numpy balance:
+    2a = G^T lam on the free activations, and the multipliers of the bounds the right way."""
+    geom = balance.geometry([(params, "M1")])
+    a = recruited["sumsq"][list(ACTIVATION_COLUMNS)].to_numpy(dtype=float)[0]
+    q0 = _equilibrium(geom, a)
+    base = balance.spring_forces(params, "M1", q0[None])["food"][0]
+    h = 1e-6
+    g = np.empty((3, 8))
+    for k in range(8):
+        b = a.copy()
+        b[k] = a[k] + h if a[k] + h <= 1 else a[k] - h
+        q = _equilibrium(geom, b, q0)
+        g[:, k] = (balance.spring_forces(params, "M1", q[None])["food"][0] - base) / (b[k] - a[k])
+    free = (a > 1e-7) & (a < 1 - 1e-7)
+    lam, *_ = np.linalg.lstsq(g[:, free].T, 2 * a[free], rcond=None)
+    reduced = 2 * a - g.T @ lam
+    assert np.abs(reduced[free]).max() < 1e-4
+    assert (reduced[a <= 1e-7] >= -1e-4).all()  # raising one at zero would cost effort
+    assert (reduced[a >= 1 - 1e-7] <= 1e-4).all()
+
+
+def test_reach_is_the_largest_force_along_a_direction(params):
+    """Pure occlusal: less than the largest occlusal component (whose force leans
+    sideways); just inside it is reachable."""
+    largest = reach(params, "M1", [0, 2, 0])
+    peaks = kernel.peak_forces(kernel.pack_params(params, "M1")[None], activations())[0]
+    assert 0 < largest < peaks[0, 1]
+    row = recruit(params, "M1", [0, largest - 0.5, 0], solver="kernel")
+    assert abs(row.food_y_N.iloc[0] - (largest - 0.5)) < 0.01
+
+
+# ------------------------------------------------------------------ command line
+def test_an_unreachable_target_exits_1_naming_the_largest_force(params, tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(["optimize", "recruit", "--force", "0,2000,0", "--solver", "kernel",
+                 "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 1 and len(err.splitlines()) == 1 and "Traceback" not in err
+    numbers = [float(v) for v in re.findall(r"(\d+\.\d\d) N", err)]
+    assert numbers[0] == 2000.0
+    assert numbers[-1] == pytest.approx(reach(params, "M1", [0, 1, 0]), abs=0.01)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(("argv", "word"), [
+    (["optimize", "recruit", "--force", "1,2"], "--force"),
+    (["optimize", "recruit", "--force", "a,b,c"], "--force"),
+    (["optimize", "recruit", "--force", "0,nan,0"], "--force"),
+    (["optimize", "recruit", "--force", "0,100,0", "--criterion", "x"], "x"),
+    (["optimize", "recruit", "--force", "0,100,0", "--tooth", "Q1"], "Q1"),
+    (["optimize", "recruit"], "--force"),
+    (["optimize", "maxforce", "--tooth", "Q1"], "Q1"),
+    (["optimize", "maxforce", "--solver", "dynamic"], "dynamic"),
+    (["optimize"], "PROBLEM"),
+])
+def test_bad_inputs_exit_2_with_one_line(argv, word, tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main([*argv, "--out", str(out)] if len(argv) > 1 else argv)
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.splitlines()) == 1 and word in err, err
+    assert not out.exists()
+
+
+def test_the_commands_write_their_csvs(tmp_path):
+    out = tmp_path / "out"
+    assert main(["optimize", "maxforce", "--tooth", "M2", "--solver", "kernel", "--quiet",
+                 "--out", str(out)]) == 0
+    table = pd.read_csv(out / "maxforce.csv")
+    assert list(table.columns) == MAXFORCE_COLUMNS and len(table) == 15
+    assert main(["optimize", "recruit", "--force", "20,300,-10", "--criterion", "minmax",
+                 "--quiet", "--out", str(out)]) == 0
+    row = pd.read_csv(out / "recruit.csv")
+    assert list(row.columns) == RECRUIT_COLUMNS and len(row) == 1
+    food = row[["food_x_N", "food_y_N", "food_z_N"]].to_numpy()[0]
+    assert np.abs(food - [20, 300, -10]).max() < 0.01
