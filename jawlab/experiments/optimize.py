@@ -35,7 +35,7 @@ from jawlab.model.directions import DIRECTIONS, LOCATIONS
 from jawlab.model.params import JawParams
 from jawlab.model.patterns import ACTUATORS, activations
 from jawlab.solvers import balance, kernel
-from jawlab.solvers.registry import DEFAULT_SOLVER, solve_cases_now
+from jawlab.solvers.registry import DEFAULT_SOLVER, get_solver, solve_cases_now
 
 #: The activation columns of every table here, in actuator order.
 ACTIVATION_COLUMNS = tuple(f"a_{name}" for name in ACTUATORS)
@@ -146,6 +146,7 @@ def max_forces(params: JawParams, tooth: str = "M1", *, solver: str = DEFAULT_SO
     vertex is reported) and the activations reproduce ``graded_N``.
     """
     params.tooth(tooth)
+    get_solver(solver)  # an unknown solver is refused before the search
     search = _Search(params, tooth)
     vertices = activations()
     kernel_forces, _ = search.solve(vertices)
@@ -303,6 +304,7 @@ AnyBody's criterion; among its optima, the one of least sum of squares).
     if target.shape != (3,) or not np.all(np.isfinite(target)):
         raise ValueError(f"the target must be three finite numbers (N), got {target_N!r}")
     params.tooth(tooth)
+    get_solver(solver)
     search = _Search(params, tooth)
     scale = max(float(np.linalg.norm(target)), 1.0)
     rng = np.random.default_rng(SEED)
