@@ -1,9 +1,8 @@
 """Every computation a page or a command needs: cases solved through executors (local
 processes or dask) and a results store, the tooth sweep, muscle contributions, the
-one-at-a-time design, the global analyses, the stiffness demonstration and how far
-the jaw moves (the displacements at equilibrium).
-one-at-a-time design, the global analyses, the stiffness demonstration and the compiled
-kernel's check against MuJoCo.
+one-at-a-time design, the global analyses, the stiffness demonstration, how far the jaw
+moves (the displacements at equilibrium), the compiled kernel's check against MuJoCo, and
+the optimisations over graded activations (largest forces, muscle recruitment).
 
 Imports :mod:`jawlab.model` and :mod:`jawlab.solvers`.
 """
@@ -18,6 +17,7 @@ from jawlab.experiments.displacement import (
 )
 from jawlab.experiments.execute import DaskExecutor, LocalExecutor, make_executor
 from jawlab.experiments.oat import OATResult, oat, peaks_long, table4_from_peaks, table4_from_raw
+from jawlab.experiments.optimize import max_forces, recruit
 from jawlab.experiments.stiffness import stiffness_demo
 from jawlab.experiments.sweep import sweep, sweep_forces, total_tmj_load
 from jawlab.experiments.validation import agreement_summary, kernel_agreement
@@ -25,8 +25,8 @@ from jawlab.experiments.validation import agreement_summary, kernel_agreement
 __all__ = [
     "OAT_PARAMETERS", "P_ENTER", "P_REMOVE", "agreement_summary", "CaseResults",
     "contributions", "DaskExecutor", "displacement_summary", "DisplacementSummary",
-    "equilibria_table", "kernel_agreement", "LocalExecutor", "make_executor", "oat",
-    "oat_design", "OATResult", "ParameterSet", "peaks_long", "RunStats", "solve_cases",
-    "stiffness_demo", "sweep", "sweep_forces", "table4_from_peaks", "table4_from_raw",
-    "total_tmj_load",
+    "equilibria_table", "kernel_agreement", "LocalExecutor", "make_executor", "max_forces",
+    "oat", "oat_design", "OATResult", "ParameterSet", "peaks_long", "recruit", "RunStats",
+    "solve_cases", "stiffness_demo", "sweep", "sweep_forces", "table4_from_peaks",
+    "table4_from_raw", "total_tmj_load",
 ]
