@@ -296,34 +296,48 @@ def peak_force_figure(wide: pd.DataFrame, location: str, *, ylim: tuple | None =
 
 
 # ------------------------------------------------------------------ validation
+#: Eight colours a reader can tell apart (Okabe-Ito, with black), one per tooth, front to back.
+TOOTH_COLOURS = ("#E69F00", "#56B4E9", "#009E73", "#F0E442", "#0072B2", "#D55E00",
+                 "#CC79A7", "#000000")
+
+
 def solver_difference_figure(diffs: pd.DataFrame, teeth: Sequence[str],
                              reference: float | None = None,
                              reference_label: str = "") -> Figure:
     """Distribution of the per-case largest |static - dynamic| force difference (N):
-    a histogram over all cases and the ECDF of each tooth, on a log axis."""
+    a histogram over all cases and the cumulative distribution at each tooth (a colour
+    and a dash pattern each), on a log axis; the legend sits below the panels, clear of
+    the data."""
     import seaborn as sns
 
-    fig, (left, right) = plt.subplots(1, 2, figsize=(7.4, 3.6), layout="constrained",
+    fig, (left, right) = plt.subplots(1, 2, figsize=(7.4, 4.0), layout="constrained",
                                       sharex=True)
     values = diffs["max_abs_diff_N"].clip(lower=np.finfo(float).tiny)
-    sns.histplot(x=values, log_scale=True, bins=40, ax=left, color="#0072B2")
+    sns.histplot(x=values, log_scale=True, bins=40, ax=left, color="0.45")
     left.set_title(f"All {len(diffs)} cases")
     left.set_ylabel("Number of cases")
-    sns.ecdfplot(data=diffs.assign(max_abs_diff_N=values), x="max_abs_diff_N", hue="tooth",
-                 hue_order=list(teeth), ax=right, palette="viridis")
+    handles = []
+    for i, tooth in enumerate(teeth):
+        v = np.sort(values[diffs["tooth"] == tooth].to_numpy())
+        if not v.size:
+            continue
+        (line,) = right.step(v, np.arange(1, v.size + 1) / v.size, where="post",
+                             color=TOOTH_COLOURS[i % len(TOOTH_COLOURS)],
+                             linestyle=("-", (0, (4, 1.5)))[i % 2], linewidth=1.4, label=tooth)
+        handles.append(line)
+    right.set_xscale("log")
+    right.set_ylim(0, 1.02)
     right.set_title("Cumulative distribution by tooth")
     right.set_ylabel("Fraction of the 256 patterns")
     for ax in (left, right):
         ax.set_xlabel("Largest |static − dynamic| force component (N)")
         if reference is not None:
-            ax.axvline(reference, color="0.3", linestyle=":", linewidth=1.2,
-                       label=reference_label or None)
-    legend = right.get_legend()
-    if legend is not None:
-        sns.move_legend(right, "upper left", title="Food at", fontsize=8, title_fontsize=8.5,
-                        ncols=2, columnspacing=0.8, handlelength=1.2)
+            ax.axvline(reference, color="0.2", linestyle=":", linewidth=1.2)
     if reference is not None and reference_label:
-        left.legend(loc="upper left", fontsize=8)
+        handles.append(Line2D([], [], color="0.2", linestyle=":", linewidth=1.2,
+                              label=reference_label))
+    fig.legend(handles=handles, loc="outside lower center", ncols=5, fontsize=8,
+               title="Food at", title_fontsize=8.5, handlelength=2.2, columnspacing=1.0)
     for ax in (left, right):
         ax.tick_params(labelsize=8.5)
         ax.xaxis.label.set_size(9.5)
