@@ -145,6 +145,15 @@ def _solver_help() -> str:
             + f" (default {DEFAULT_SOLVER})")
 
 
+def _add_table_output_options(p: argparse.ArgumentParser) -> None:
+    """The options of a command that prints one table (peaks, equilibria)."""
+    p.add_argument("--format", choices=("table", "csv", "json"), default="table",
+                   help="output format (default table)")
+    p.add_argument("--threads", type=int, default=None, help="MuJoCo threads (default: all cores)")
+    p.add_argument("-o", "--output", metavar="FILE",
+                   help="write to FILE (default: standard output)")
+
+
 def _add_solver_option(p: argparse.ArgumentParser, default: str | None = None) -> None:
     from jawlab.solvers.registry import DEFAULT_SOLVER
 
@@ -428,11 +437,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_params_options(p)
     p.add_argument("--teeth", default="all", help="'all' or a list such as M1,P3 (default all)")
     _add_solver_option(p)
-    p.add_argument("--format", choices=("table", "csv", "json"), default="table",
-                   help="output format (default table)")
-    p.add_argument("--threads", type=int, default=None, help="MuJoCo threads (default: all cores)")
-    p.add_argument("-o", "--output", metavar="FILE",
-                   help="write to FILE (default: standard output)")
+    _add_table_output_options(p)
     p.set_defaults(func=cmd_peaks)
 
     p = sub.add_parser("equilibria",
@@ -441,11 +446,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_params_options(p)
     p.add_argument("--tooth", default="M1", help="bite point (default M1)")
     _add_solver_option(p)
-    p.add_argument("--format", choices=("table", "csv", "json"), default="table",
-                   help="output format (default table)")
-    p.add_argument("--threads", type=int, default=None, help="MuJoCo threads (default: all cores)")
-    p.add_argument("-o", "--output", metavar="FILE",
-                   help="write to FILE (default: standard output)")
+    _add_table_output_options(p)
     p.set_defaults(func=cmd_equilibria)
 
     p = sub.add_parser("sweep", help="peaks at every tooth, tooth and both TMJs (Figs 2-4)")
