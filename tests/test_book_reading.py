@@ -73,3 +73,29 @@ def test_the_intro_shows_the_scorecard_and_the_differences():
     assert re.search(r"<table[^>]*jawlab-table", intro), "the at-a-glance scorecard"
     for mark in ("reproduced", "partly"):
         assert mark in intro
+
+
+@needs_html
+def test_the_peaks_page_shows_how_far_the_jaw_moves():
+    page = (HTML / "notebooks" / "peaks.html").read_text("utf-8")
+    assert 'id="how-far-the-jaw-moves"' in page
+    caps = _captions(HTML / "notebooks" / "peaks.html")
+    assert any(c.startswith("Fig. P1.") for c in caps)
+    assert any(c.startswith("Table P5.") for c in caps) and any(c.startswith("Table P6.")
+                                                                for c in caps)
+    assert re.search(r'href="[^"]*_downloads/[^"]*/peaks-displacement[^"]*\.csv"', page) or \
+        re.search(r'href="[^"]*displacement[^"]*\.csv"', page)
+
+
+@needs_html
+def test_the_scorecard_counts_add_up_on_the_page():
+    page = (HTML / "notebooks" / "scorecard.html").read_text("utf-8")
+    table = page[page.find('id="tbl-scorecard"'):]
+    table = table[:table.find("</table>")]
+    rows = re.findall(r"<tr>(.*?)</tr>", table, flags=re.S)[1:]
+    cells = [[htmllib.unescape(re.sub(r"<[^>]+>", "", c)).strip()
+              for c in re.findall(r"<t[dh][^>]*>(.*?)</t[dh]>", r, flags=re.S)] for r in rows]
+    tests = sum(int(c[3]) for c in cells)
+    prose = _prose(HTML / "notebooks" / "scorecard.html")
+    m = re.search(r"of the (\d+) tests hold", prose)
+    assert m and int(m.group(1)) == tests
