@@ -14,6 +14,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from jawlab.book import sensitivity_tables as sr
 from jawlab.book.pages import sci_text  # noqa: F401  (used by some chapters' phrases)
 
@@ -86,6 +88,8 @@ def global_numbers(*, agreement, check, comparison, envelope, indices, inputs, m
         out[f"retr_{name}"] = mso.loc[("tooth", "retraction", name), "ST"]
         out[f"top3_{name}"] = sr.outputs_in_top(sobol.indices, name, 3)
     out["n_outputs"] = sobol.Y.shape[1]
+    by_output = sobol.indices.loc[sobol.indices.groupby(["location", "direction"]).ST.idxmax()]
+    out["first_food_stiffness"] = int((by_output.parameter == "food_stiffness").sum())
     out["n_groups"] = len({sr.input_group(p) for p in spec["names"]})
     out["n_influential"] = int((sobol.indices.groupby("parameter").ST.max() >= 0.05).sum())
     stiff = sobol.indices[sobol.indices.parameter.isin(["tmj_stiffness", "food_stiffness"])]
@@ -162,6 +166,8 @@ def global_numbers(*, agreement, check, comparison, envelope, indices, inputs, m
     (lo, hi), = bounds if len(bounds) == 1 else [(float("nan"), float("nan"))]
     out["strength_lo_pct"] = 100 * (1 - lo)
     out["strength_hi_pct"] = 100 * (hi - 1)
+    # A force proportional to a factor uniform on [lo, hi] has this coefficient of variation.
+    out["strength_cv_bound"] = 100 * (hi - lo) / (np.sqrt(12) * (hi + lo) / 2)
     out["strength_first"] = int(st.strength_rank.eq(1).sum())
     out["strength_top3"] = int((st.strength_rank <= 3).sum())
     out["first_changes"] = int(st.first_changes.sum())
@@ -177,8 +183,8 @@ def global_numbers(*, agreement, check, comparison, envelope, indices, inputs, m
         out[f"strength_{d}_cv_all"] = 100 * row.cv_all
     tooth_rows = st[st.location == "tooth"]
     out["strength_cv_rise_max"] = 100 * float((tooth_rows.cv_all - tooth_rows.cv_paper).max())
-    out["strength_cv_rise_output"] = sr.in_sentence(
-        tooth_rows.loc[(tooth_rows.cv_all - tooth_rows.cv_paper).idxmax()].output)
+    rise = tooth_rows.loc[(tooth_rows.cv_all - tooth_rows.cv_paper).idxmax()]
+    out["strength_cv_rise_output"] = f"{sr.DIRECTION_NAMES[rise.direction]} tooth"
     return out
 
 
