@@ -174,7 +174,8 @@ def global_numbers(*, agreement, check, comparison, envelope, indices, inputs, m
     top = st.loc[st.strength_ST.idxmax()]
     out["strength_max_ST"] = top.strength_ST
     out["strength_max_input"] = sr.in_sentence(top.strength_input)
-    out["strength_max_output"] = sr.in_sentence(top.output)
+    place = "tooth" if top.location == "tooth" else sr.LOCATION_NAMES[top.location]
+    out["strength_max_output"] = f"{sr.DIRECTION_NAMES[top.direction]} force at the {place}"
     for loc, d in sr.HEADLINE:
         row = st[(st.location == loc) & (st.direction == d)].iloc[0]
         out[f"strength_{d}_first"] = sr.in_sentence(row.first_all)
