@@ -286,3 +286,15 @@ def test_the_commands_write_their_csvs(tmp_path):
     assert list(row.columns) == RECRUIT_COLUMNS and len(row) == 1
     food = row[["food_x_N", "food_y_N", "food_z_N"]].to_numpy()[0]
     assert np.abs(food - [20, 300, -10]).max() < 0.01
+
+
+def test_a_case_outside_the_domain_is_refused_before_any_search():
+    from jawlab.errors import NotSettledError
+    from jawlab.experiments.optimize import max_forces, recruit
+    from jawlab.model.params import default_params
+
+    lax = default_params().replace(**{"tmj.stiffness": 10.0})
+    for call in (lambda: max_forces(lax, "M1", solver="kernel"),
+                 lambda: recruit(lax, "M1", (0.0, 300.0, 0.0), solver="kernel")):
+        with pytest.raises(NotSettledError, match=r"in jawlab\.solvers\.domain"):
+            call()

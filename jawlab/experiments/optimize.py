@@ -65,6 +65,9 @@ class _Search:
         self.geom = balance.geometry([(params, tooth)])
         self.stiffness = np.array([self.geom["stiffness"][0, 2], *self.geom["stiffness"][0, :2]])
         self.evaluations = 0
+        # The 256 on/off patterns through the registry's kernel: a case outside the
+        # validity domain is refused here, in one line naming the limit, before any search.
+        self.vertex_forces = _reference(params, tooth, activations(), "kernel")
 
     def solve(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Forces (n, 3 locations, 3) and poses (n, 7) for activation rows ``a`` (n, 8)."""
@@ -149,7 +152,7 @@ def max_forces(params: JawParams, tooth: str = "M1", *, solver: str = DEFAULT_SO
     get_solver(solver)  # an unknown solver is refused before the search
     search = _Search(params, tooth)
     vertices = activations()
-    kernel_forces, _ = search.solve(vertices)
+    kernel_forces = search.vertex_forces
     ref_vertices = (kernel_forces if solver == "kernel"
                     else _reference(params, tooth, vertices, solver))
     rng = np.random.default_rng(SEED)
@@ -238,8 +241,7 @@ def reach(params: JawParams, tooth: str, direction: Sequence[float], *,
     e = np.asarray(direction, dtype=float)
     e = e / np.linalg.norm(e)
     vertices = activations()
-    forces, _ = search.solve(vertices)
-    along = forces[:, 0] @ e
+    along = search.vertex_forces[:, 0] @ e
     rng = np.random.default_rng(SEED)
     starts = _starts(vertices, along, rng)
 
