@@ -19,8 +19,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from jawlab.model.directions import LOCATIONS
-from jawlab.model.inputs import Factor, Group, all_factors, input_groups, paper_groups
+from jawlab.model.directions import HEADLINE, LOCATIONS  # noqa: F401  (HEADLINE: for the pages)
+from jawlab.model.inputs import (  # noqa: F401  (OAT_PARAMETERS: for the pages)
+    OAT_PARAMETERS,
+    Factor,
+    Group,
+    all_factors,
+    input_groups,
+    paper_groups,
+)
 from jawlab.model.names import (  # noqa: F401  (re-exported for the pages)
     AXIS_NAMES,
     STIFFNESS_LABELS,
@@ -43,11 +50,8 @@ from jawlab.paper.compare import (  # noqa: F401  (re-exported for the pages)
 )
 
 #: The paper's Table 4 rows (the shipped ranges file), and their two kinds.
-OAT_PARAMETERS = tuple(g.name for g in paper_groups())
 LANDMARKS = tuple(g.name for g in paper_groups() if g.kind == "landmark")
 STIFFNESSES = tuple(g.name for g in paper_groups() if g.kind == "stiffness")
-#: The outputs the global chapter's sample size must resolve.
-HEADLINE = (("tooth", "retraction"), ("tooth", "protrusion"), ("tooth", "occlusion"))
 #: The largest 95 % half-width of ST accepted for the headline outputs.
 ST_CONF_LIMIT = 0.05
 #: Percentiles bounding the "middle" of a sampled distribution (its central 90 %).

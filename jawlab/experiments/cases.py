@@ -18,7 +18,7 @@ import numpy as np
 
 from jawlab.experiments.execute import LocalExecutor
 from jawlab.experiments.store import RunStore, default_root
-from jawlab.model.directions import DIRECTIONS, directional
+from jawlab.model.directions import DIRECTIONS, LOCATIONS, directional
 from jawlab.model.params import JawParams, validate
 from jawlab.model.patterns import activations
 from jawlab.solvers.registry import get_solver
@@ -87,6 +87,10 @@ class CaseResults:
             tmj_left=self.tmj_left[i], tmj_right=self.tmj_right[i], qpos=qpos,
             translation=qpos[:, :3] - params.centre_of_mass, rotation=quat_to_rotvec(qpos[:, 3:7]),
         )
+
+    def force(self, location: str) -> np.ndarray:
+        """Forces (ncase, 256, 3), N, at ``tooth``, ``tmj_left`` or ``tmj_right``."""
+        return getattr(self, dict(zip(LOCATIONS, FORCE_FIELDS, strict=True))[location])
 
     def peaks(self) -> np.ndarray:
         """(ncase, 3 locations, 5 directions) peak forces over the 256 patterns."""

@@ -12,11 +12,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from jawlab.model.inputs import Group, paper_groups
+from jawlab.model.inputs import OAT_PARAMETERS, Group, paper_groups  # noqa: F401  (re-exported)
 from jawlab.model.params import JawParams
-
-#: Table 4's rows, in the paper's order (the shipped ranges file).
-OAT_PARAMETERS: tuple[str, ...] = tuple(g.name for g in paper_groups())
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,7 @@ import numpy as np
 import pandas as pd
 
 from jawlab.experiments.store import RunStore, default_root
-from jawlab.model.directions import DIRECTIONS, LOCATIONS
+from jawlab.model.directions import DIRECTIONS, HEADLINE, LOCATIONS
 from jawlab.model.inputs import Factor, select_factors
 from jawlab.model.params import CM, JawParams, validate
 
@@ -340,8 +340,7 @@ def run(method: str, base: JawParams, *, tooth: str = "M1", n: int, seed: int,
 def convergence(base: JawParams, *, tooth: str = "M1", n: int, seed: int,
                 inputs: str | Sequence[Factor] = "paper", ranges: Mapping[str, Any] | None = None,
                 solver: str = "kernel", executor=None, store_root=None,
-                headline=(("tooth", "retraction"), ("tooth", "protrusion"),
-                          ("tooth", "occlusion")),
+                headline=HEADLINE,
                 large: GlobalResult | None = None) -> pd.DataFrame:
     """Sobol' at N and 2N: the largest confidence half-width of S1 and ST per output, and
     the largest change of ST between the two; ``headline`` marks the outputs the book's
@@ -375,8 +374,6 @@ def convergence(base: JawParams, *, tooth: str = "M1", n: int, seed: int,
     return out
 
 
-#: The outputs whose second-order indices the book shows (SALib's S2 bootstrap is slow).
-HEADLINE = (("tooth", "retraction"), ("tooth", "protrusion"), ("tooth", "occlusion"))
 
 
 def sobol_second_order(params: JawParams, *, tooth: str, n: int, seed: int,

@@ -19,13 +19,13 @@ import pandas as pd
 from jawlab.experiments import global_sensitivity as gsa
 from jawlab.experiments.cases import CaseResults, solve_cases
 from jawlab.experiments.execute import LocalExecutor
+from jawlab.model.directions import LOCATIONS
 from jawlab.model.params import JawParams
 from jawlab.model.patterns import pattern_name
 
 #: The kernel's stated agreement with MuJoCo static: every force component within this (N).
 KERNEL_TOLERANCE_N = 0.01
 #: The force locations compared, and the field of :class:`CaseResults` holding each.
-LOCATIONS = {"tooth": "food", "tmj_left": "tmj_left", "tmj_right": "tmj_right"}
 #: Columns of :func:`kernel_agreement`'s table, in order.
 COLUMNS = ("reference", "set", "tooth", "pattern", "pattern_name", "max_abs_diff_N",
            "tooth_abs_diff_N", "tmj_left_abs_diff_N", "tmj_right_abs_diff_N", "worst_location",
@@ -93,10 +93,10 @@ def kernel_agreement(params: JawParams, n_sets: int, seed: int, *,
 def _differences(kernel: CaseResults, ref: CaseResults, name: str, n_teeth: int
                  ) -> pd.DataFrame:
     n = len(ref.cases)
-    per = {loc: np.abs(getattr(kernel, field)[:n] - getattr(ref, field)).max(axis=-1)
-           for loc, field in LOCATIONS.items()}  # (cases, 256) each
+    per = {loc: np.abs(kernel.force(loc)[:n] - ref.force(loc)).max(axis=-1)
+           for loc in LOCATIONS}  # (cases, 256) each
     stacked = np.stack(list(per.values()))  # (3, cases, 256)
-    magnitude = np.stack([np.linalg.norm(getattr(ref, f), axis=-1) for f in LOCATIONS.values()])
+    magnitude = np.stack([np.linalg.norm(ref.force(loc), axis=-1) for loc in LOCATIONS])
     n_patterns = stacked.shape[2]
     patterns = np.tile(np.arange(n_patterns), n)
     return pd.DataFrame({

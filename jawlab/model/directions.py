@@ -21,6 +21,11 @@ DIRECTIONS: dict[str, tuple[int, float]] = {
 LOCATIONS = ("tooth", "tmj_left", "tmj_right")
 
 
+#: The three tooth forces the sensitivity chapters turn on (the paper's most and least
+#: reliable): their Sobol' intervals set the sample size, their second-order indices are shown.
+HEADLINE = (("tooth", "retraction"), ("tooth", "protrusion"), ("tooth", "occlusion"))
+
+
 def directional(force: np.ndarray, direction: str) -> np.ndarray:
     """The component of ``force`` (..., 3) in one of the five directions."""
     axis, sign = DIRECTIONS[direction]

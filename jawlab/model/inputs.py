@@ -251,6 +251,10 @@ def paper_groups(ranges: Mapping[str, Any] | None = None) -> list[Group]:
     return input_groups(ranges, paper_only=True)
 
 
+#: The rows of the paper's Table 4, in its order (the shipped ranges file).
+OAT_PARAMETERS: tuple[str, ...] = tuple(g.name for g in paper_groups())
+
+
 def all_factors(groups: Iterable[Group]) -> list[Factor]:
     return [f for g in groups for f in g.factors]
 

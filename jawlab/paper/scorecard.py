@@ -707,25 +707,23 @@ def discussion_checks(peaks: pd.DataFrame, loads: pd.DataFrame, ours_t4: pd.Data
         f"{ratio:.2f} (Smith's figure, as the paper quotes it: {SMITH_RATIO[0]:g} to "
         f"{SMITH_RATIO[1]:g})",
         short='working side about half'))
-    top = loads.loc[loads.occlusal_sum_N.idxmax()]
-    top_mag = loads.loc[loads.magnitude_sum_N.idxmax()]
     claim = ("\"The total TMJ reaction force is certainly highest when the load is on the "
              "incisors\"")
     why = ("the paper does not say which total it means; its Figs 3–4 plot components, and "
            "Hylander's measurements, which it cites, are of joint compression, so both "
            "readings are tested")
-    out.append(Check(
-        "Discussion", f"{claim}, read as the joints' compressive (occlusal) components",
-        "the largest sum of the two joints' occlusal components (same pattern) with the food "
-        f"on {' or '.join(INCISORS)}; {why}", top.tooth in INCISORS,
-        f"highest with the food on {top.tooth} ({top.occlusal_sum_N:.0f} N)",
-        short='total joint load highest at incisors (compression)'))
-    out.append(Check(
-        "Discussion", f"{claim}, read as the joints' force magnitudes",
-        "the largest sum of the two joints' force magnitudes (same pattern) with the food on "
-        f"{' or '.join(INCISORS)}; {why}", top_mag.tooth in INCISORS,
-        f"highest with the food on {top_mag.tooth} ({top_mag.magnitude_sum_N:.0f} N)",
-        short='total joint load highest at incisors (magnitude)'))
+    for column, reading, summed, word in (
+            ("occlusal_sum_N", "the joints' compressive (occlusal) components",
+             "occlusal components", "compression"),
+            ("magnitude_sum_N", "the joints' force magnitudes", "force magnitudes",
+             "magnitude")):
+        top = loads.loc[loads[column].idxmax()]
+        out.append(Check(
+            "Discussion", f"{claim}, read as {reading}",
+            f"the largest sum of the two joints' {summed} (same pattern) with the food on "
+            f"{' or '.join(INCISORS)}; {why}", top.tooth in INCISORS,
+            f"highest with the food on {top.tooth} ({top[column]:.0f} N)",
+            short=f"total joint load highest at incisors ({word})"))
     row = ours_t4[(ours_t4.parameter == "tmj_stiffness") & (ours_t4.location == "tooth")
                   & (ours_t4.direction == "retraction")].iloc[0]
     out.append(Check(
