@@ -13,6 +13,7 @@ beside jawlab's own, never computed with.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from typing import Any
 
@@ -60,10 +61,13 @@ PERCENTILES = (5, 95)
 # Some imports above are re-exported for the sensitivity pages (noqa: F401 on them).
 
 
+@functools.cache
 def _factors() -> dict[str, Factor]:
+    """The shipped inputs by name (read once: labels are looked up per table row)."""
     return {f.name: f for f in all_factors(input_groups())}
 
 
+@functools.cache
 def _groups() -> dict[str, Group]:
     return {g.name: g for g in input_groups()}
 
