@@ -1,0 +1,160 @@
+"""The book's pages rerun under contrasting parameter sets, for the tests that hold each
+page's glued claims to the page's own tables (a rerun must tell the truth: no sentence may
+outlive the parameters it was written for).
+
+Not a test module: ``tests/test_rerun_claims_*.py`` import it.  Each contrast is one change a
+reader might make, chosen to move the results a long way from the paper's in different
+directions (a laxer joint, a softer bolus, a stronger masseter).  The values are derived from
+the default parameters, not typed.  Pages run at reduced sizes (:data:`SMALL`) wherever the
+property under test (that the prose agrees with the tables beside it) does not depend on the
+size of the design.
+
+``rerun_page(name, contrast)`` executes the page, after the pages it reads results from
+(``jawlab.book.build.RUNS_AFTER``), with the contrast's overrides, into a folder shared by the
+contrast's pages (one results store per contrast, each page in a subfolder of its own with its
+``tables/``), and returns a :class:`Page`.  Executions are cached for the test session.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from jawlab.book import build
+from jawlab.model.params import default_params
+
+ROOT = Path(__file__).resolve().parents[1]
+GLUE_PREFIX = "application/papermill.record/"
+
+
+def _contrasts() -> dict[str, tuple[str, ...]]:
+    p = default_params()
+    return {
+        # A joint four times laxer than the paper's: the forces shift toward the bolus.
+        "tmj_25k": (f"tmj.stiffness={p.tmj_stiffness / 4!r}",),
+        # A bolus ten times softer: the stiffness ratio moves the other way.
+        "food_x0.1": (f"food.stiffness={p.food_stiffness / 10!r}",),
+        # One muscle half as strong again: the pattern of contributions changes.
+        "masseter_x1.5": (f"muscles.masseter.max_force={p.max_force('masseter') * 1.5!r}",),
+    }
+
+
+#: contrast name -> the ``--set`` overrides that make it.
+CONTRASTS: dict[str, tuple[str, ...]] = _contrasts()
+
+#: Notebook parameters that make a page cheaper without changing what its prose claims.
+SMALL: dict[str, dict[str, Any]] = {
+    "global": {"morris_r": 4, "sobol_n": 256, "sobol_s2_n": 64, "rule_n_start": 256,
+               "rule_n_max": 256},
+    "validation": {"kernel_sets": 8, "kernel_dynamic_sets": 2},
+}
+
+
+@dataclass
+class Page:
+    """One executed page: ``glue`` (name -> value: numbers as numbers, text as str, other
+    objects as their text/plain form), ``tables`` (CSV file name -> DataFrame, the page's
+    ``tables/*.csv``), ``markdown`` (the page's markdown cells, raw MyST, joined by blank
+    lines), ``notebook`` (the executed notebook's path)."""
+
+    name: str
+    contrast: str
+    notebook: Path
+    glue: dict[str, Any] = field(default_factory=dict)
+    tables: dict[str, pd.DataFrame] = field(default_factory=dict)
+    markdown: str = ""
+
+
+def _value(text: str) -> Any:
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return text
+
+
+def glue_values(notebook: Mapping[str, Any]) -> dict[str, Any]:
+    """Every value the executed notebook glued (``myst_nb.glue(name, value)``), read from its
+    outputs' text/plain representation."""
+    out: dict[str, Any] = {}
+    for cell in notebook.get("cells", []):
+        for output in cell.get("outputs", []):
+            meta = output.get("metadata", {}).get("scrapbook")
+            if not meta:
+                continue
+            data = output.get("data", {})
+            prefix = meta.get("mime_prefix", "")
+            text = data.get(prefix + "text/plain")
+            if isinstance(text, list):
+                text = "".join(text)
+            out[meta["name"]] = _value(text) if text is not None else None
+    return out
+
+
+def _markdown(notebook: Mapping[str, Any]) -> str:
+    cells = [c for c in notebook.get("cells", []) if c.get("cell_type") == "markdown"]
+    return "\n\n".join("".join(c["source"]) if isinstance(c["source"], list) else c["source"]
+                       for c in cells)
+
+
+@cache
+def _folder(contrast: str) -> Path:
+    return Path(tempfile.mkdtemp(prefix=f"jawlab-rerun-{contrast}-"))
+
+
+def _needed(name: str) -> list[str]:
+    """The page and, first, every page it reads results from (transitively)."""
+    order: list[str] = []
+
+    def visit(n: str) -> None:
+        for dep in build.RUNS_AFTER.get(n, ()):
+            visit(dep)
+        if n not in order:
+            order.append(n)
+
+    visit(name)
+    return order
+
+
+_DONE: dict[tuple[str, str], Path] = {}
+
+
+def _execute(names: list[str], contrast: str) -> None:
+    folder = _folder(contrast)
+    jobs = []
+    for n in names:
+        src = ROOT / build.NOTEBOOK_DIR / f"{n}.ipynb"
+        declared = build.notebook_parameters(src)
+        values = {"overrides": list(CONTRASTS[contrast]),
+                  **{k: v for k, v in SMALL.get(n, {}).items() if k in declared}}
+        jobs.append((src, folder / n / f"{n}.ipynb", values))
+    build.execute_all(jobs, build.default_workers(len(jobs)),
+                      env={build.CACHE_ENV: str(folder / build.CACHE_DIR)})
+    for _, dst, _ in jobs:
+        _DONE[(dst.stem, contrast)] = dst
+
+
+def rerun_page(name: str, contrast: str) -> Page:
+    """``name`` (a notebook of ``notebooks/``) executed under ``CONTRASTS[contrast]``."""
+    if contrast not in CONTRASTS:
+        raise KeyError(f"unknown contrast {contrast!r} (known: {', '.join(CONTRASTS)})")
+    missing = [n for n in _needed(name) if (n, contrast) not in _DONE]
+    if missing:
+        _execute(missing, contrast)
+    return _load(name, contrast)
+
+
+@cache
+def _load(name: str, contrast: str) -> Page:
+    path = _DONE[(name, contrast)]
+    nb = json.loads(path.read_text("utf-8"))
+    tables = {p.name: pd.read_csv(p) for p in sorted((path.parent / "tables").glob("*.csv"))}
+    return Page(name=name, contrast=contrast, notebook=path, glue=glue_values(nb),
+                tables=tables, markdown=_markdown(nb))
