@@ -26,7 +26,9 @@ ALLOWED = {
     "experiments": {"model", "solvers"},
     "paper": {"model"},
     "book": {"model", "paper"},
-    "cli": {"model", "solvers", "experiments", "paper", "book"},
+    # The reader's door (``import jawlab``'s face): the analyses in the CLI's words.
+    "api": {"model", "solvers", "experiments", "paper"},
+    "cli": {"model", "solvers", "experiments", "paper", "book", "api"},
     "errors": set(),
     "outputs": set(),
     "data": set(),  # package data (TOML, CSV), read through importlib.resources
@@ -83,9 +85,30 @@ def _layer(module: str) -> str | None:
     return parts[1]
 
 
+#: Imports the root package makes lazily, in its module ``__getattr__`` (PEP 562): they
+#: run only when a reader first asks ``jawlab.Jaw``, long after every module is loaded, so
+#: they close no cycle at import time (``test_the_face_loads_lazily`` holds them lazy).
+LAZY_FACE = {"jawlab.api", "jawlab.errors"}
+
+
 def _graph() -> dict[str, set[str]]:
-    return {name: {m for m in _imports(name, path) if m.startswith("jawlab")}
-            for name, path in MODULES.items()}
+    graph = {name: {m for m in _imports(name, path) if m.startswith("jawlab")}
+             for name, path in MODULES.items()}
+    graph["jawlab"] -= LAZY_FACE
+    return graph
+
+
+def test_the_face_loads_lazily():
+    """The root package imports its face only inside ``__getattr__``."""
+    tree = ast.parse(MODULES["jawlab"].read_text("utf-8"))
+    top = [n for n in tree.body if isinstance(n, ast.Import | ast.ImportFrom)]
+    assert not any(isinstance(n, ast.ImportFrom) and (n.module or "").startswith("jawlab")
+                   for n in top)
+    getattr_ = next(n for n in tree.body if isinstance(n, ast.FunctionDef)
+                    and n.name == "__getattr__")
+    lazy = {f"{n.module}.{a.name}" for n in ast.walk(getattr_) if isinstance(n, ast.ImportFrom)
+            for a in n.names}
+    assert lazy == LAZY_FACE
 
 
 def test_every_module_is_in_a_layer():

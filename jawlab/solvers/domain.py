@@ -147,7 +147,7 @@ def refuse(solver: str, tooth: str, limit: str, detail: str) -> NotSettledError:
         advice = advice.replace("--solver static", "--solver kernel")
     return NotSettledError(
         f"{solver} solver: outside the validity domain at tooth {tooth}: {detail} "
-        f"({limit} in jawlab.solvers.domain); {advice}")
+        f"({limit} in jawlab.solvers.domain); {advice}", limit=limit)
 
 
 # ------------------------------------------------------------------ before solving
