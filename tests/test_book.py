@@ -70,25 +70,7 @@ def test_committed_notebooks_are_clean_and_parameterised(name):
         assert banned not in source, f"{name}: {banned!r} belongs in jawlab, not in a notebook"
 
 
-@pytest.mark.parametrize("name", NOTEBOOKS)
-def test_prose_numbers_are_glued(name):
-    """No digits typed into the Markdown of a notebook except labels (Fig./Table numbers,
-    tooth names, units, the 256 patterns and similar definitions)."""
-    nb = nbformat.read(ROOT / "notebooks" / f"{name}.ipynb", as_version=4)
-    text = "\n".join(c.source for c in nb.cells if c.cell_type == "markdown")
-    text = re.sub(r"\{[a-z:]+\}`[^`]*`", "", text)  # roles: glue, cite, download, doc
-    text = re.sub(r"`[^`]*`", "", text)  # inline code
-    text = re.sub(r"```.*?\n", "", text)
-    text = re.sub(r"\$\$.*?\$\$|\$[^$\n]+\$", "", text, flags=re.S)  # maths: symbols, not results
-    allowed = re.compile(
-        r"(Figs?\.|Tables?|Table|Figs)\s*[A-Z]?\d+(?:[–-]\d+)?(?:\s*(?:and|,)\s*[A-Z]?\d+)*"
-        r"|\b1 − ΣS1|ΣS1|\bS[12T]\b|\by = x\b"  # index names and the identity line
-        r"|\b[IPCM]\d\b|\b\d+ on/off|\b256\b|\beight\b|cm²|N/cm²|N/m²|10[⁰¹²³⁴⁵⁶⁷⁸⁹⁻]+"
-        r"|70 kg-force"
-        r"|697 N|\bx → −x\b"
-    )
-    stray = [m.group() for m in re.finditer(r"\d+(?:\.\d+)?", allowed.sub("", text))]
-    assert not stray, f"{name}: numbers typed into prose: {stray}"
+# Numbers typed into prose: tests/test_prose_numbers.py (every page, with reasons).
 
 
 # ------------------------------------------------------------------ parameters
