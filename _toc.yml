@@ -23,6 +23,7 @@ parts:
   - caption: Using this edition
     chapters:
       - file: book/rerun
+      - file: notebooks/api
       - file: book/cite
       - file: notebooks/provenance
       - file: book/references
