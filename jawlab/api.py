@@ -119,7 +119,11 @@ class Jaw:
         return dict(zip(table.key[table.changed], table.value[table.changed], strict=True))
 
     def to_mjcf(self, tooth: str = "M1") -> str:
-        """The model as MJCF text that plain MuJoCo loads, with the food at ``tooth``."""
+        """The model as MJCF text that plain MuJoCo loads, with the food at ``tooth``.
+
+        >>> Jaw().to_mjcf("P3").lstrip().startswith("<mujoco")
+        True
+        """
         from jawlab.model.mjcf import export_xml
 
         self._params.tooth(tooth)
@@ -129,7 +133,12 @@ class Jaw:
     def peaks(self, teeth: str | Sequence[str] = "all", solver: str = "static",
               threads: int | None = None) -> pd.DataFrame:
         """Peak forces over the 256 muscle patterns: the table of ``jawlab peaks --format
-        csv`` (``tooth``, ``location``, ``direction``, ``force_N``, ``pattern``)."""
+        csv`` (``tooth``, ``location``, ``direction``, ``force_N``, ``pattern``).
+
+        >>> peaks = Jaw().peaks(teeth="M1")
+        >>> peaks.columns.tolist(), len(peaks)  # 3 locations x 5 directions
+        (['tooth', 'location', 'direction', 'force_N', 'pattern'], 15)
+        """
         from jawlab.solvers import peak_table, solve_teeth
 
         chosen = self._teeth(teeth)
@@ -138,7 +147,11 @@ class Jaw:
     def equilibria(self, tooth: str = "M1", solver: str = "static",
                    threads: int | None = None) -> pd.DataFrame:
         """Every pattern's equilibrium at ``tooth``: the table of ``jawlab equilibria
-        --format csv`` (forces in N, displacements in mm, rotation in degrees)."""
+        --format csv`` (forces in N, displacements in mm, rotation in degrees).
+
+        >>> len(Jaw().equilibria("M1"))  # one row per muscle pattern
+        256
+        """
         from jawlab.experiments.displacement import equilibria_table
 
         self._params.tooth(tooth)
@@ -285,7 +298,12 @@ def sobol(jaw: Jaw, tooth: str = "M1", n: int = 1024, *, inputs: str | Sequence[
           scheduler: str | None = None, store_root: str | os.PathLike | None = None
           ) -> GlobalAnalysis:
     """``jawlab sensitivity sobol``: Sobol' first-order and total indices of the 15 peak
-    forces, base sample size ``n`` (a power of two), inputs sampled together."""
+    forces, base sample size ``n`` (a power of two), inputs sampled together.
+
+    >>> result = sobol(Jaw(), n=8)
+    >>> result.X.shape, result.Y.shape  # N (D + 2) rows of the paper's 29 inputs, 15 peaks
+    ((248, 29), (248, 15))
+    """
     if isinstance(n, bool) or not isinstance(n, int) or n < 2 or n & (n - 1):
         raise ParameterError(f"n {n!r}: Sobol' N must be a power of two")
     return _global("sobol", jaw, tooth, n, inputs=inputs, seed=seed, second_order=second_order,
