@@ -8,6 +8,7 @@ top of a module.
 from __future__ import annotations
 
 import ast
+import functools
 import subprocess
 import sys
 from pathlib import Path
@@ -91,7 +92,9 @@ def _layer(module: str) -> str | None:
 LAZY_FACE = {"jawlab.api", "jawlab.errors"}
 
 
+@functools.cache
 def _graph() -> dict[str, set[str]]:
+    """Read once per session (every module's source parsed): each parametrised test asks."""
     graph = {name: {m for m in _imports(name, path) if m.startswith("jawlab")}
              for name, path in MODULES.items()}
     graph["jawlab"] -= LAZY_FACE
