@@ -13,8 +13,10 @@ import pytest
 from scipy.optimize import BFGS, Bounds, LinearConstraint, NonlinearConstraint, minimize
 
 from jawlab.cli import main
+from jawlab.errors import NotSettledError
 from jawlab.experiments import max_forces, optimize, recruit
-from jawlab.experiments.optimize import ACTIVATION_COLUMNS, _Search, reach
+from jawlab.experiments.optimize import ACTIVATION_COLUMNS, reach
+from jawlab.experiments.optimize.search import _Search
 from jawlab.model.directions import DIRECTIONS, LOCATIONS
 from jawlab.model.patterns import ACTUATORS, activations
 from jawlab.solvers import balance, kernel
@@ -355,7 +357,7 @@ def test_a_free_shear_bite_is_no_worse_than_an_independent_solution(params, half
 
 def test_a_free_shear_bite_beyond_the_largest_component_is_refused(params, graded):
     top = graded["M1"].set_index(["location", "direction"]).graded_N[("tooth", "occlusion")]
-    with pytest.raises(optimize.NotSettledError, match=r"spans .* to (\d+\.\d+) N") as err:
+    with pytest.raises(NotSettledError, match=r"spans .* to (\d+\.\d+) N") as err:
         recruit(params, "M1", [0, 1.2 * top, 0], free="xz")
     high = float(re.search(r"to (-?\d+\.\d+) N", str(err.value)).group(1))
     assert high == pytest.approx(top, abs=0.05)

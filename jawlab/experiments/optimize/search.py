@@ -1,0 +1,128 @@
+"""The search behind the optimisations over graded activations: forces by the compiled
+kernel, exact gradients from the equilibrium sensitivity.
+
+Both search with the compiled kernel (about a millisecond an equilibrium from Python)
+and exact gradients from the equilibrium sensitivity: at equilibrium the net wrench
+``W(q, a)`` on the mandible is zero, so ``J dq + B da = 0`` with ``J = dW/dq`` the
+tangent stiffness and ``B = dW/da`` (column k: muscle k's wrench at unit activation,
+the wrench being linear in the activations at a fixed pose), and a spring force
+``F = K (p - p0)`` at lever arm ``r`` changes by ``K (dt - S_r dtheta)``; hence
+``dF/da = -K [I, -S_r] J^-1 B``.  ``J`` and ``B`` come from the numpy balance
+(:func:`jawlab.solvers.balance.wrench_and_stiffness`), not the kernel.  The optima are
+then solved again by the chosen solver (MuJoCo static by default, the reference, inside
+the validity domain) and those forces are the ones reported.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.optimize import minimize
+
+from jawlab.errors import NotSettledError
+from jawlab.model.compiled import quat_to_mat, rotvec_to_quat
+from jawlab.model.directions import LOCATIONS
+from jawlab.model.params import JawParams
+from jawlab.model.patterns import ACTUATORS, activations
+from jawlab.solvers import balance, kernel
+from jawlab.solvers.registry import solve_cases_now
+
+#: The activation columns of every table here, in actuator order.
+ACTIVATION_COLUMNS = tuple(f"a_{name}" for name in ACTUATORS)
+#: Seeded random starts added to the structured ones (fixed seed: reproducible).
+RANDOM_STARTS = 2
+#: The on/off patterns a maximisation starts from, those of the largest value.
+BEST_VERTICES = 3
+#: Starts of each maximisation: the best vertices, the centre of the box, the random ones.
+N_STARTS = BEST_VERTICES + 1 + RANDOM_STARTS
+SEED = 20040101
+#: Indices of the three spring points in :func:`jawlab.solvers.balance.geometry`'s ``r0``,
+#: in :data:`LOCATIONS` order (tooth = bite point, then the left and right condyle).
+_POINTS = (10, 8, 9)
+_N = len(ACTUATORS)
+
+
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    x, y, z = v
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+class _Search:
+    """One case for the optimisers: forces by the kernel, gradients by the sensitivity."""
+
+    def __init__(self, params: JawParams, tooth: str):
+        self.packed = kernel.pack_params(params, tooth)[None]
+        self.geom = balance.geometry([(params, tooth)])
+        self.stiffness = np.array([self.geom["stiffness"][0, 2], *self.geom["stiffness"][0, :2]])
+        self.evaluations = 0
+        # The 256 on/off patterns through the registry's kernel: a case outside the
+        # validity domain is refused here, in one line naming the limit, before any search.
+        self.vertex_forces = _reference(params, tooth, activations(), "kernel")
+
+    def solve(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Forces (n, 3 locations, 3) and poses (n, 7) for activation rows ``a`` (n, 8)."""
+        a = np.clip(np.atleast_2d(np.asarray(a, dtype=float)), 0.0, 1.0)
+        out = kernel.solve_equilibria(self.packed, a)
+        self.evaluations += len(a)
+        forces = np.stack([out[k][0] for k in ("food", "tmj_left", "tmj_right")], axis=1)
+        qpos = np.concatenate([self.geom["c0"][0] + out["translation"][0],
+                               rotvec_to_quat(out["rotation"][0])], axis=1)
+        return forces, qpos
+
+    def sensitivity(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Forces (3, 3) at activation ``a`` (8,) and their derivatives (3, 3, 8) in N."""
+        a = np.clip(np.asarray(a, dtype=float), 0.0, 1.0)
+        forces, qpos = self.solve(a)
+        rows = np.vstack([a, np.zeros(_N), np.eye(_N)])  # J at a; B = W(e_k) - W(0)
+        f, m, jac = balance.wrench_and_stiffness(
+            self.geom, np.broadcast_to(qpos[0], (len(rows), 7))[None], rows)
+        wrench = np.concatenate([f[0], m[0]], axis=1)  # (10, 6)
+        b = (wrench[2:] - wrench[1]).T  # (6, 8)
+        dq = -np.linalg.solve(jac[0, 0], b)  # (6, 8): d(translation, rotation)/da
+        rot = quat_to_mat(qpos[:1, 3:])[0]
+        grad = np.empty((len(LOCATIONS), 3, _N))
+        for i, point in enumerate(_POINTS):
+            lever = rot @ self.geom["r0"][0, point]
+            grad[i] = self.stiffness[i] * (dq[:3] - _skew(lever) @ dq[3:])
+        return forces[0], grad
+
+
+def _reference(params: JawParams, tooth: str, a: np.ndarray, solver: str) -> np.ndarray:
+    """Forces (n, 3 locations, 3) of activation rows ``a`` by the registered ``solver``
+    (inside the validity domain)."""
+    (eq,) = solve_cases_now([(params, tooth)], np.clip(np.atleast_2d(a), 0.0, 1.0),
+                            solver=solver)
+    return np.stack([eq.food, eq.tmj_left, eq.tmj_right], axis=1)
+
+
+def _starts(vertices: np.ndarray, values: np.ndarray, rng: np.random.Generator,
+            best: int = BEST_VERTICES) -> list[np.ndarray]:
+    order = np.argsort(-values, kind="stable")[:best]
+    return ([vertices[i] for i in order] + [np.full(_N, 0.5)]
+            + [rng.random(_N) for _ in range(RANDOM_STARTS)])
+
+
+def _maximise(search: _Search, loc: int, axis: int, sign: float,
+              starts: Sequence[np.ndarray]) -> tuple[float, np.ndarray]:
+    """The largest ``sign * force[loc, axis]`` over [0, 1]^8 by L-BFGS-B from each start
+    (kernel values, exact gradients): (value, activation)."""
+
+    def negative(a):
+        try:
+            forces, grad = search.sensitivity(a)
+        except NotSettledError:
+            return 1e9, np.zeros(_N)
+        return -sign * forces[loc, axis], -sign * grad[loc, axis]
+
+    best_value, best_a = -np.inf, None
+    for x0 in starts:
+        res = minimize(negative, np.asarray(x0, dtype=float), jac=True, method="L-BFGS-B",
+                       bounds=[(0.0, 1.0)] * _N,
+                       options={"ftol": 1e-13, "gtol": 1e-9, "maxiter": 200})
+        value = -float(res.fun)
+        if value > best_value:
+            best_value, best_a = value, np.clip(res.x, 0.0, 1.0)
+    return best_value, best_a
