@@ -386,7 +386,11 @@ def test_peak_statements_on_the_sweep_and_on_altered_peaks(sweep_peaks):
     got = _by_short(rr.fig2_checks(altered, teeth) + rr.fig34_checks(altered, teeth))
     assert not got["protrusion > retraction at every tooth"]
     assert not got["forces rise posteriorly"] and not got["occlusal ≈ 3 × shearing"]
-    assert got["contralateral joint higher"]
+    assert got["contralateral joint higher (all directions)"]
+    # The compressive reading turns on the joints' occlusal (+y) peaks alone.
+    altered.loc[cell(location="tmj_right", direction="occlusion"), "force_N"] = 1.0
+    assert not _by_short(rr.fig34_checks(altered, teeth))[
+        "contralateral joint higher (compression)"]
     assert not rr.m1_check(altered.assign(force_N=altered.force_N + 2), "tooth", printed,
                            "Fig. 2").holds
 
@@ -419,6 +423,14 @@ def test_scorecard_counts_and_marks(sweep_peaks, contribution_table):
     card = rr.scorecard(checks).set_index("item")
     assert list(card.index) == list(rr.ITEMS)
     assert card.at["Table 4", "mark"] == "reproduced"  # the printed table against itself
+    assert card.at["Table 4", "numbers_mark"] == "reproduced"
+    # Numbers only where the paper prints them; statements only where it makes them.
+    for item in ("Fig. 1", "Fig. 4", "Figs 3–4", "Fig. 5", "Fig. 6"):
+        assert card.at[item, "numbers_mark"] == rr.NOT_APPLICABLE, item
+    for item in ("Table 1", "Table 2", "Table 3", "Table 4"):
+        assert card.at[item, "statement_mark"] == rr.NOT_APPLICABLE, item
+    assert (card["numbers_checks"] + card["statement_checks"] == card["checks"]).all()
+    assert (card["numbers_hold"] + card["statement_hold"] == card["hold"]).all()
     assert card["checks"].sum() == len(checks)  # every check belongs to one item
     assert (card["hold"] <= card["checks"]).all()
     assert sum(rr.mark_counts(card.reset_index()).values()) == len(card)

@@ -10,6 +10,11 @@ import pandas as pd
 
 from jawlab.model.names import DIRECTION_ORDER
 
+#: The joint's compressive component: the condyle pressing up on the skull (+y of the
+#: condyle-on-skull force, the "occlusion" direction of a TMJ peak), the usual meaning of
+#: a joint reaction force and what Hylander measured.
+COMPRESSIVE = "occlusion"
+
 
 def peak_pivot(peaks: pd.DataFrame, location: str, teeth: Sequence[str]) -> pd.DataFrame:
     """Peak forces (N) at one location: a row per tooth (in ``teeth`` order), a column per
@@ -40,3 +45,13 @@ def tmj_sides(peaks: pd.DataFrame) -> pd.DataFrame:
     wide["working_over_balancing"] = wide["tmj_left"] / wide["tmj_right"]
     wide["balancing_larger"] = wide["tmj_right"] > wide["tmj_left"]
     return wide
+
+
+def balancing_larger_cases(peaks: pd.DataFrame, directions: Sequence[str] | None = None
+                           ) -> tuple[int, int]:
+    """(cases where the right, balancing-side TMJ peak exceeds the left one, cases): one
+    case per tooth and direction, over ``directions`` (all five if ``None``)."""
+    sides = tmj_sides(peaks)
+    if directions is not None:
+        sides = sides[sides["direction"].isin(list(directions))]
+    return int(sides["balancing_larger"].sum()), len(sides)

@@ -11,8 +11,14 @@ the balancing side; a muscle's "contribution" is the stepwise-regression
 estimate of :func:`jawlab.experiments.cases.contributions` (N, positive when the
 muscle pushes the force in the stated direction).
 
-A mark for a table or figure (:func:`mark`): *reproduced* if every check on it
-holds, *not reproduced* if none does, *partly* otherwise.
+Every check has a basis (:attr:`Check.basis`): *numbers*, when it compares jawlab's
+values with values the paper prints, within a stated tolerance; *statement*, when it
+tests a sentence of the paper over the range the sentence covers.  An item (a table or
+figure) gets a mark on each basis (:func:`basis_mark`: :data:`NOT_APPLICABLE` when the
+paper gives it nothing of that kind, so that a figure the paper prints no numbers for
+gets no pass for them) and an overall mark (:func:`overall_mark`).  A mark
+(:func:`mark`): *reproduced* if every check it covers holds, *not reproduced* if none
+does, *partly* otherwise.
 """
 
 from __future__ import annotations
@@ -37,7 +43,13 @@ from jawlab.model.params import MUSCLE_NAMES, SIDES, JawParams
 from jawlab.model.patterns import ACTUATORS
 from jawlab.paper.compare import FLAG_PERCENT, compare_table4
 from jawlab.paper.published import published_table1, published_table2, published_table3
-from jawlab.paper.readings import peak_pivot, peak_value, tmj_sides
+from jawlab.paper.readings import (
+    COMPRESSIVE,
+    balancing_larger_cases,
+    peak_pivot,
+    peak_value,
+    tmj_sides,
+)
 
 # ---------------------------------------------------------------- the rules' thresholds
 BEST_TOLERANCE_N = 1.0  # Table 4 best estimate: |ours rounded - printed| at most this
@@ -49,11 +61,17 @@ SHEAR_RATIO_BAND = (2.5, 3.5)  # "approximately three times": rounds to three
 ALMOST_ALL = 0.9  # "in almost all cases": at least this fraction
 MAJORITY = 0.5  # "dominated by", "mainly": more than this share
 HALF_BAND = (0.4, 0.6)  # "approximately half": within a fifth of one half
+ABOUT_AS_LARGE = (0.5, 2.0)  # "about as large as" (the page's words): within a factor of two
 SMITH_RATIO = (0.7, 0.8)  # Smith (1978), working over balancing side, as the paper quotes it
 DISTAL_TEETH = ("M1", "M2", "M3")  # "the distal teeth": the molars
 INCISORS = ("I1", "I2")
 LARGER_MUSCLES = 2  # "the larger muscles": the two with the largest maximum force
 MARKS = ("reproduced", "partly", "not reproduced")
+#: What a check is tested against: the paper's printed values, or one of its sentences.
+BASES = ("numbers", "statement")
+#: The mark on a basis an item has no check of (e.g. numbers for a figure the paper
+#: prints no numbers for).
+NOT_APPLICABLE = "n/a"
 #: Force directions of Figs 5-6 (the paper's panels), and the axes its statements name.
 FIGURE_DIRECTIONS = ("left", "occlusion", "protrusion")
 AXES = {"vertical": ("occlusion",), "lateral": ("left", "right"),
@@ -71,17 +89,25 @@ class Check:
     holds: bool
     evidence: str  # the numbers behind the answer
     short: str = ""  # a few words naming the check (the scorecard lists failed ones so)
+    #: "numbers": our values against printed ones within a tolerance; "statement": a
+    #: sentence of the paper tested over its range (most checks are statements).
+    basis: str = "statement"
+
+    def __post_init__(self) -> None:
+        if self.basis not in BASES:
+            raise ValueError(f"basis must be one of {BASES}, not {self.basis!r}")
 
     @property
     def answer(self) -> str:
         return "yes" if self.holds else "no"
 
 
-def checks_frame(checks: Iterable[Check]) -> pd.DataFrame:
-    """Checks as a table: item, claim, rule, holds, answer (yes/no), evidence."""
+def checks_frame(checks: Iterable[Check], *, with_basis: bool = False) -> pd.DataFrame:
+    """Checks as a table: item, claim, rule, holds, answer (yes/no), evidence, short (and
+    basis, with ``with_basis``)."""
     rows = [{**asdict(c), "answer": c.answer} for c in checks]
-    return pd.DataFrame(rows, columns=["item", "claim", "rule", "holds", "answer", "evidence",
-                                       "short"])
+    columns = ["item", "claim", "rule", "holds", "answer", "evidence", "short"]
+    return pd.DataFrame(rows, columns=columns + (["basis"] if with_basis else []))
 
 
 def mark(holds: Sequence[bool]) -> str:
@@ -91,6 +117,26 @@ def mark(holds: Sequence[bool]) -> str:
     if all(holds):
         return MARKS[0]
     return MARKS[2] if not any(holds) else MARKS[1]
+
+
+def basis_mark(holds: Sequence[bool]) -> str:
+    """:func:`mark` of an item's checks on one basis, :data:`NOT_APPLICABLE` if it has none."""
+    return mark(holds) if len(holds) else NOT_APPLICABLE
+
+
+def overall_mark(numbers_mark: str, statement_mark: str) -> str:
+    """The item's mark from its two: *reproduced* if every mark that applies is
+    *reproduced*, *not reproduced* if every one that applies is *not reproduced*, else
+    *partly* (the same as :func:`mark` of all its checks together)."""
+    marks = [m for m in (numbers_mark, statement_mark) if m != NOT_APPLICABLE]
+    for m in marks:
+        if m not in MARKS:
+            raise ValueError(f"unknown mark {m!r}")
+    if not marks:
+        raise ValueError("an item needs a mark on at least one basis")
+    if all(m == MARKS[0] for m in marks):
+        return MARKS[0]
+    return MARKS[2] if all(m == MARKS[2] for m in marks) else MARKS[1]
 
 
 def _n(value: float, digits: int = 0) -> str:
@@ -117,7 +163,7 @@ def table1_checks(params: JawParams) -> list[Check]:
         ours, printed = params.max_force(muscle), float(pub[muscle]["max_force"])
         out.append(Check("Table 1", f"{muscle_label(muscle)}: maximum force {printed:g} N",
                          "jawlab's input force equals the printed value", ours == printed,
-                         f"jawlab {ours:g} N"))
+                         f"jawlab {ours:g} N", basis="numbers"))
     return out
 
 
@@ -133,7 +179,8 @@ def table2_checks(params: JawParams, printed: pd.DataFrame | None = None) -> lis
             "Table 2", f"{row.landmark} ({row.function}), {row.side}: "
             f"({row.x_cm:.2f}, {row.y_cm:.2f}, {row.z_cm:.2f}) cm",
             f"jawlab's landmark within {LANDMARK_TOLERANCE_CM:g} cm in x, y and z",
-            diff <= LANDMARK_TOLERANCE_CM, f"largest difference {diff:.3f} cm"))
+            diff <= LANDMARK_TOLERANCE_CM, f"largest difference {diff:.3f} cm",
+            basis="numbers"))
     return out
 
 
@@ -151,7 +198,8 @@ def table3_checks(groups: Sequence[Group], printed: Mapping | None = None, *,
         ok = ours is not None and np.allclose(ours, spec["half_range"], rtol=0, atol=1e-12)
         out.append(Check("Table 3", f"{spec['printed']}: ± {tuple(spec['half_range'])} cm",
                          "jawlab's design uses the same half-ranges", bool(ok),
-                         f"jawlab ± {ours if ours is not None else 'missing'} cm"))
+                         f"jawlab ± {ours if ours is not None else 'missing'} cm",
+                         basis="numbers"))
     for name, spec in printed["stiffness"].items():
         g = by_name.get(name)
         ours = tuple(g.entry["bounds"]) if g is not None else None
@@ -164,7 +212,7 @@ def table3_checks(groups: Sequence[Group], printed: Mapping | None = None, *,
             "Table 3", f"{spec['printed']} stiffness from {_n(spec['range'][0])} to "
             f"{_n(spec['range'][1])} N/m, at {printed['stiffness_levels']} points",
             "jawlab's design spans the same range with as many levels", bool(ok),
-            "jawlab levels " + ", ".join(_n(v) for v in levels) + " N/m"))
+            "jawlab levels " + ", ".join(_n(v) for v in levels) + " N/m", basis="numbers"))
     # The design: the best estimate, then every level of every row (jawlab.experiments.designs).
     sets = 1 + sum(len(g.levels) for g in groups)
     runs = sets * patterns
@@ -175,7 +223,7 @@ def table3_checks(groups: Sequence[Group], printed: Mapping | None = None, *,
         "Table 3", f"{printed['positions_per_landmark']} positions per landmark; "
         f"over {_n(printed['simulations_over'])} simulations in all",
         "jawlab's one-at-a-time design has as many positions and more runs", bool(ok),
-        f"{sets} parameter sets × {patterns} patterns = {_n(runs)} runs"))
+        f"{sets} parameter sets × {patterns} patterns = {_n(runs)} runs", basis="numbers"))
     return out
 
 
@@ -257,7 +305,7 @@ def table4_checks(ours: pd.DataFrame, printed: pd.DataFrame) -> list[Check]:
             f"every cell, ours rounded to whole newtons, within {r.tolerance_N:g} N",
             bool(r.holds), f"{r.within_tolerance} of {r.cells} cells within "
             f"{r.tolerance_N:g} N ({r.within_close} within {CELL_CLOSE_N:g} N); worst "
-            f"{r.worst_abs_diff_N:.0f} N", short=f"{name} row"))
+            f"{r.worst_abs_diff_N:.0f} N", short=f"{name} row", basis="numbers"))
     return out
 
 
@@ -289,7 +337,7 @@ def m1_check(peaks: pd.DataFrame, location: str, printed: pd.DataFrame, item: st
         item, f"{LOCATION_SHORT[location]} at M1: Table 4's best-estimate row ({solver} solver)",
         f"each peak ({solver} solver), rounded to whole newtons, within "
         f"{BEST_TOLERANCE_N:g} N of the printed value", worst <= BEST_TOLERANCE_N,
-        "ours/printed (N): " + ", ".join(parts), short=f"M1 values ({solver})")
+        "ours/printed (N): " + ", ".join(parts), short=f"M1 values ({solver})", basis="numbers")
 
 
 def _rise(series: pd.Series) -> tuple[bool, int, int]:
@@ -353,21 +401,48 @@ def _relative_range(series: pd.Series) -> float:
     return float((series.max() - series.min()) / series.mean())
 
 
+#: The two readings of "the joint reaction force" in the contralateral-joint statement:
+#: name -> (the directions compared, in words, the check's short name).
+CONTRALATERAL_READINGS = {
+    "all directions": (None, "read in every direction at every tooth",
+                       "contralateral joint higher (all directions)"),
+    "compression": ((COMPRESSIVE,), "read as the joints' compressive (occlusal) component, "
+                    "the condyle pressing up on the skull, at every tooth",
+                    "contralateral joint higher (compression)"),
+}
+
+
+def contralateral_checks(peaks: pd.DataFrame) -> list[Check]:
+    """"The joint reaction force is higher on the contralateral side in almost all cases"
+    (Figs 3-4), tested on both readings of :data:`CONTRALATERAL_READINGS`: in every
+    direction the figures plot, and on the compressive component alone."""
+    sides = tmj_sides(peaks)
+    out = []
+    for reading, (directions, words, short) in CONTRALATERAL_READINGS.items():
+        n_larger, n = balancing_larger_cases(peaks, directions)
+        sub = sides if directions is None else sides[sides.direction.isin(directions)]
+        if directions is None:
+            per_dir = sub.groupby("direction", sort=False)["balancing_larger"]
+            detail = "; by direction " + ", ".join(
+                f"{DIRECTION_LABELS[d].lower()} {int(v.sum())}/{len(v)}" for d, v in per_dir)
+            cases = "tooth × direction cases"
+        else:
+            lower = sub[~sub.balancing_larger].tooth.tolist()
+            detail = ("; working side larger at " + ", ".join(lower)) if lower else ""
+            cases = "teeth"
+        out.append(Check(
+            "Figs 3–4", "\"The joint reaction force is higher on the contralateral side in "
+            f"almost all cases\" (the two joints compared: {words})",
+            f"right (balancing) peak above left peak in at least {ALMOST_ALL:.0%} of the "
+            f"{cases}", n > 0 and n_larger >= ALMOST_ALL * n,
+            f"{n_larger} of {n} ({n_larger / n:.0%}){detail}" if n else "no cases",
+            short=short))
+    return out
+
+
 def fig34_checks(peaks: pd.DataFrame, teeth: Sequence[str]) -> list[Check]:
     """The Results' statements about Figs 3-4 (peak force at the two TMJs)."""
-    sides = tmj_sides(peaks)
-    n_larger, n = int(sides.balancing_larger.sum()), len(sides)
-    per_dir = sides.groupby("direction", sort=False)["balancing_larger"]
-    detail = ", ".join(f"{DIRECTION_LABELS[d].lower()} {int(v.sum())}/{len(v)}"
-                       for d, v in per_dir)
-    out = [Check(
-        "Figs 3–4", "\"The joint reaction force is higher on the contralateral side in almost "
-        "all cases\" (the two joints compared: read in every direction at every tooth)",
-        f"right (balancing) peak above left peak in at least {ALMOST_ALL:.0%} of the "
-        "tooth × direction cases", n_larger >= ALMOST_ALL * n,
-        f"{n_larger} of {n} ({n_larger / n:.0%}); by direction {detail}",
-        short='contralateral joint higher')]
-
+    out = contralateral_checks(peaks)
     tooth = peak_pivot(peaks, "tooth", teeth)
     for location, item in (("tmj_left", "Fig. 3"), ("tmj_right", "Fig. 4")):
         joint = peak_pivot(peaks, location, teeth)
@@ -587,8 +662,11 @@ ITEMS: dict[str, tuple[str, str]] = {
 
 
 def scorecard(checks: Iterable[Check]) -> pd.DataFrame:
-    """One row per table and figure of the paper: what it shows, the checks that hold, the
-    mark (:func:`mark`) and the failed checks' claims (or ``all hold``)."""
+    """One row per table and figure of the paper: what it shows, the checks and how many
+    hold, the same on each basis (``numbers_checks``, ``numbers_hold``,
+    ``statement_checks``, ``statement_hold``), the mark on each basis (``numbers_mark``,
+    ``statement_mark``: :func:`basis_mark`), the overall ``mark`` (:func:`overall_mark`)
+    and the failed checks' short names (or ``all hold``)."""
     by_item: dict[str, list[Check]] = {k: [] for k in ITEMS}
     for c in checks:  # every check belongs to one item, so the counts add up
         by_item.setdefault(c.item, []).append(c)
@@ -599,9 +677,16 @@ def scorecard(checks: Iterable[Check]) -> pd.DataFrame:
         holds = [c.holds for c in cs]
         failed = [c.short or c.claim for c in cs if not c.holds]
         what, kind = ITEMS.get(item, ("", ""))
-        rows.append({"item": item, "shows": what, "kind": kind, "checks": len(cs),
-                     "hold": int(sum(holds)), "mark": mark(holds),
-                     "not_holding": "; ".join(failed) if failed else "all hold"})
+        row = {"item": item, "shows": what, "kind": kind, "checks": len(cs),
+               "hold": int(sum(holds))}
+        for basis in BASES:
+            on = [c.holds for c in cs if c.basis == basis]
+            row[f"{basis}_checks"], row[f"{basis}_hold"] = len(on), int(sum(on))
+            row[f"{basis}_mark"] = basis_mark(on)
+        row["mark"] = overall_mark(row["numbers_mark"], row["statement_mark"])
+        assert row["mark"] == mark(holds)  # the rule of overall_mark, stated twice
+        row["not_holding"] = "; ".join(failed) if failed else "all hold"
+        rows.append(row)
     return pd.DataFrame(rows)
 
 
@@ -627,10 +712,13 @@ def paper_checks(params: JawParams, *, peaks: pd.DataFrame, table4: pd.DataFrame
     return sorted(out, key=lambda c: order.get(c.item, len(order)))
 
 
-def mark_counts(card: pd.DataFrame) -> dict[str, int]:
-    """How many items got each mark (keys with underscores: reproduced, partly,
-    not_reproduced)."""
-    return {m.replace(" ", "_"): int((card["mark"] == m).sum()) for m in MARKS}
+def mark_counts(card: pd.DataFrame, column: str = "mark") -> dict[str, int]:
+    """How many items got each mark in ``column`` (``mark``, ``numbers_mark`` or
+    ``statement_mark``); keys with underscores: reproduced, partly, not_reproduced, and
+    ``n_a`` for :data:`NOT_APPLICABLE` when ``column`` is a basis's."""
+    marks = MARKS if column == "mark" else (*MARKS, NOT_APPLICABLE)
+    return {m.replace(" ", "_").replace("/", "_"): int((card[column] == m).sum())
+            for m in marks}
 
 
 def stiffness_rows(ours: pd.DataFrame, printed: pd.DataFrame) -> pd.DataFrame:
@@ -640,6 +728,25 @@ def stiffness_rows(ours: pd.DataFrame, printed: pd.DataFrame) -> pd.DataFrame:
     return m[["parameter", "location", "direction", "min_N", "max_N", "percent",
               "published_min_N", "published_max_N", "published_percent",
               "worst_abs_diff_N"]].reset_index(drop=True)
+
+
+def stiffness_effect(ours: pd.DataFrame, location: str = "tooth") -> dict[str, float]:
+    """The largest range (max − min, N) over the directions at ``location`` of our Table 4's
+    two stiffness rows: ``food_stiffness`` and ``tmj_stiffness``."""
+    sub = ours[ours.location == location]
+    return {p: float(sub[sub.parameter == p].eval("max_N - min_N").max())
+            for p in ("food_stiffness", "tmj_stiffness")}
+
+
+def compared_words(value: float, other: float) -> str:
+    """How ``value`` compares with ``other``, in words: "about as large as" within the
+    factor :data:`ABOUT_AS_LARGE`, else "larger than" or "smaller than"."""
+    lo, hi = ABOUT_AS_LARGE
+    if value == other:
+        return "as large as"
+    if other > 0 and lo <= value / other <= hi:
+        return "about as large as"
+    return "larger than" if value > other else "smaller than"
 
 
 def unchanged_printed_cells(printed: pd.DataFrame, parameter: str = "food_stiffness") -> int:
@@ -695,7 +802,7 @@ def discussion_checks(peaks: pd.DataFrame, loads: pd.DataFrame, ours_t4: pd.Data
         f"ours, rounded to whole newtons, within {BEST_TOLERANCE_N:g} N",
         abs(float(whole_newtons(ours_m1)) - paper_m1) <= BEST_TOLERANCE_N,
         f"ours {ours_m1:.1f} N",
-        short='M1 occlusal force'))
+        short='M1 occlusal force', basis="numbers"))
     # The paper's claim is about M1, whatever tooth the other analyses use.
     ratio = peak_value(peaks, "M1", "tmj_left", "occlusion") / peak_value(
         peaks, "M1", "tmj_right", "occlusion")
