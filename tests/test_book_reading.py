@@ -95,7 +95,7 @@ def test_the_scorecard_counts_add_up_on_the_page():
     rows = re.findall(r"<tr>(.*?)</tr>", table, flags=re.S)[1:]
     cells = [[htmllib.unescape(re.sub(r"<[^>]+>", "", c)).strip()
               for c in re.findall(r"<t[dh][^>]*>(.*?)</t[dh]>", r, flags=re.S)] for r in rows]
-    tests = sum(int(c[3]) for c in cells)
+    tests = sum(int(c[2].split(" of ")[1]) for c in cells)  # "Tests holding": "h of n"
     prose = _prose(HTML / "notebooks" / "scorecard.html")
     m = re.search(r"of the (\d+) tests hold", prose)
     assert m and int(m.group(1)) == tests

@@ -155,14 +155,9 @@ def test_almost_all_allows_no_exception_in_eight_teeth():
 
 
 # ------------------------------------------------------------------ the page's words
-def test_compared_words_and_stiffness_effect():
-    assert rr.compared_words(100.0, 80.0) == "about as large as"
-    assert rr.compared_words(300.0, 80.0) == "larger than"
-    assert rr.compared_words(10.0, 80.0) == "smaller than"
-    assert rr.compared_words(0.0, 0.0) == "as large as"
-    t4 = pd.DataFrame({"parameter": ["food_stiffness", "food_stiffness", "tmj_stiffness",
-                                     "tmj_stiffness"],
-                       "location": ["tooth", "tmj_left", "tooth", "tooth"],
-                       "direction": ["left", "left", "left", "occlusion"],
-                       "min_N": [10.0, 0.0, 5.0, 100.0], "max_N": [12.0, 90.0, 6.0, 150.0]})
-    assert rr.stiffness_effect(t4, "tooth") == {"food_stiffness": 2.0, "tmj_stiffness": 50.0}
+def test_compared_words():
+    assert rr.compared_words(100.0, 80.0) == "about as much as"
+    assert rr.compared_words(300.0, 80.0) == "more than"
+    assert rr.compared_words(10.0, 80.0) == "less than"
+    assert rr.compared_words(0.0, 0.0) == "as much as"
+    assert rr.compared_words(5.0, 0.0) == "more than"

@@ -1,7 +1,7 @@
 """Regression tests: today's verdicts on the paper's statements, pinned in one place.
 
 Each test here states what jawlab currently concludes about a claim of the paper (holds or
-not, an item's mark).  They can fail for two reasons: a bug, or a real change in the
+not, an item's marks: overall, on numbers and on statements).  They can fail for two reasons: a bug, or a real change in the
 results (new physics, new rules); in the second case update the pinned verdict together with
 the book's prose and say so in the closing note.  The rules themselves (that they turn when
 the numbers do) are tested in tests/test_book.py.
@@ -50,7 +50,9 @@ def test_todays_verdicts_on_figs_2_to_4(results):
         # Retraction exceeds protrusion at I1, I2 and C1.
         "protrusion > retraction at every tooth": False,
         # 24 of 40 cases: the retractive and rightward peaks are larger on the working side.
-        "contralateral joint higher": False,
+        "contralateral joint higher (all directions)": False,
+        # The compressive (occlusal, +y) component: larger on the balancing side at all 8 teeth.
+        "contralateral joint higher (compression)": True,
         "left joint varies little (occlusal)": False,
         "left joint varies little (protrusive)": True,
         "left joint varies little (retractive)": False,
@@ -75,7 +77,23 @@ def test_todays_scorecard(results):
         "Table 1": "reproduced", "Table 2": "reproduced", "Table 3": "reproduced",
         "Table 4": "partly",  # the food-stiffness row
         "Fig. 1": "reproduced", "Fig. 2": "partly", "Fig. 3": "partly", "Fig. 4": "partly",
-        "Figs 3–4": "not reproduced", "Fig. 5": "reproduced", "Fig. 6": "partly",
+        # Partly since the compressive reading was added beside the all-directions one
+        # (it was "not reproduced" on the all-directions reading alone).
+        "Figs 3–4": "partly", "Fig. 5": "reproduced", "Fig. 6": "partly",
+    }
+    # The two marks (numbers against the printed values; statements over their range), pinned
+    # here since they were introduced: the printed M1 values of Figs 2 and 3 are matched, the
+    # statements about those figures only partly borne out.
+    na = rr.NOT_APPLICABLE
+    assert card["numbers_mark"].to_dict() == {
+        "Table 1": "reproduced", "Table 2": "reproduced", "Table 3": "reproduced",
+        "Table 4": "partly", "Fig. 1": na, "Fig. 2": "reproduced", "Fig. 3": "reproduced",
+        "Fig. 4": na, "Figs 3–4": na, "Fig. 5": na, "Fig. 6": na,
+    }
+    assert card["statement_mark"].to_dict() == {
+        "Table 1": na, "Table 2": na, "Table 3": na, "Table 4": na,
+        "Fig. 1": "reproduced", "Fig. 2": "partly", "Fig. 3": "partly", "Fig. 4": "partly",
+        "Figs 3–4": "partly", "Fig. 5": "reproduced", "Fig. 6": "partly",
     }
     assert card["checks"].sum() == len(checks)
 

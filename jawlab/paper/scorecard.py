@@ -61,7 +61,7 @@ SHEAR_RATIO_BAND = (2.5, 3.5)  # "approximately three times": rounds to three
 ALMOST_ALL = 0.9  # "in almost all cases": at least this fraction
 MAJORITY = 0.5  # "dominated by", "mainly": more than this share
 HALF_BAND = (0.4, 0.6)  # "approximately half": within a fifth of one half
-ABOUT_AS_LARGE = (0.5, 2.0)  # "about as large as" (the page's words): within a factor of two
+ABOUT_AS_MUCH = (0.5, 2.0)  # "about as much as" (the page's words): within a factor of two
 SMITH_RATIO = (0.7, 0.8)  # Smith (1978), working over balancing side, as the paper quotes it
 DISTAL_TEETH = ("M1", "M2", "M3")  # "the distal teeth": the molars
 INCISORS = ("I1", "I2")
@@ -730,23 +730,15 @@ def stiffness_rows(ours: pd.DataFrame, printed: pd.DataFrame) -> pd.DataFrame:
               "worst_abs_diff_N"]].reset_index(drop=True)
 
 
-def stiffness_effect(ours: pd.DataFrame, location: str = "tooth") -> dict[str, float]:
-    """The largest range (max − min, N) over the directions at ``location`` of our Table 4's
-    two stiffness rows: ``food_stiffness`` and ``tmj_stiffness``."""
-    sub = ours[ours.location == location]
-    return {p: float(sub[sub.parameter == p].eval("max_N - min_N").max())
-            for p in ("food_stiffness", "tmj_stiffness")}
-
-
 def compared_words(value: float, other: float) -> str:
-    """How ``value`` compares with ``other``, in words: "about as large as" within the
-    factor :data:`ABOUT_AS_LARGE`, else "larger than" or "smaller than"."""
-    lo, hi = ABOUT_AS_LARGE
+    """How ``value`` compares with ``other``, in words: "about as much as" within the factor
+    :data:`ABOUT_AS_MUCH`, else "more than" or "less than"."""
+    lo, hi = ABOUT_AS_MUCH
     if value == other:
-        return "as large as"
+        return "as much as"
     if other > 0 and lo <= value / other <= hi:
-        return "about as large as"
-    return "larger than" if value > other else "smaller than"
+        return "about as much as"
+    return "more than" if value > other else "less than"
 
 
 def unchanged_printed_cells(printed: pd.DataFrame, parameter: str = "food_stiffness") -> int:
