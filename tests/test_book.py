@@ -431,6 +431,8 @@ def test_scorecard_counts_and_marks(sweep_peaks, contribution_table):
         assert card.at[item, "statement_mark"] == rr.NOT_APPLICABLE, item
     assert (card["numbers_checks"] + card["statement_checks"] == card["checks"]).all()
     assert (card["numbers_hold"] + card["statement_hold"] == card["hold"]).all()
+    named = [c.short or c.claim for c in checks]  # the page lists failed tests by these
+    assert len(set(named)) == len(named), [n for n in named if named.count(n) > 1]
     assert card["checks"].sum() == len(checks)  # every check belongs to one item
     assert (card["hold"] <= card["checks"]).all()
     assert sum(rr.mark_counts(card.reset_index()).values()) == len(card)

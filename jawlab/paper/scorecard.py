@@ -90,7 +90,7 @@ class Check:
     evidence: str  # the numbers behind the answer
     short: str = ""  # a few words naming the check (the scorecard lists failed ones so)
     #: "numbers": our values against printed ones within a tolerance; "statement": a
-    #: sentence of the paper tested over its range (most checks are statements).
+    #: sentence of the paper tested over its range (the default: the Results' sentences).
     basis: str = "statement"
 
     def __post_init__(self) -> None:
@@ -337,7 +337,8 @@ def m1_check(peaks: pd.DataFrame, location: str, printed: pd.DataFrame, item: st
         item, f"{LOCATION_SHORT[location]} at M1: Table 4's best-estimate row ({solver} solver)",
         f"each peak ({solver} solver), rounded to whole newtons, within "
         f"{BEST_TOLERANCE_N:g} N of the printed value", worst <= BEST_TOLERANCE_N,
-        "ours/printed (N): " + ", ".join(parts), short=f"M1 values ({solver})", basis="numbers")
+        "ours/printed (N): " + ", ".join(parts), short=f"{in_sentence(LOCATION_SHORT[location])} M1 values "
+        f"({solver})", basis="numbers")
 
 
 def _rise(series: pd.Series) -> tuple[bool, int, int]:
@@ -554,7 +555,7 @@ def contribution_checks(table: pd.DataFrame, params: JawParams, tooth: str = "M1
             all(a in big_act for a in tops.values()),
             f"{where}: " + "; ".join(f"{DIRECTION_LABELS[d].lower()}: {side_label(a)} "
                                      f"{m.at[a, d]:.1f} N" for d, a in tops.items()),
-            short="larger muscles dominate")
+            short=f"larger muscles dominate ({'joint' if item == 'Fig. 6' else 'tooth'})")
 
     # --- Fig. 5: the force on the food
     out.append(larger_check("Fig. 5", tooth_m, f"food at {tooth}"))
