@@ -419,7 +419,7 @@ def contralateral_checks(peaks: pd.DataFrame) -> list[Check]:
     direction the figures plot, and on the compressive component alone."""
     sides = tmj_sides(peaks)
     out = []
-    for reading, (directions, words, short) in CONTRALATERAL_READINGS.items():
+    for directions, words, short in CONTRALATERAL_READINGS.values():
         n_larger, n = balancing_larger_cases(peaks, directions)
         sub = sides if directions is None else sides[sides.direction.isin(directions)]
         if directions is None:
