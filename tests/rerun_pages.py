@@ -18,7 +18,9 @@ contrast's pages (one results store per contrast, each page in a subfolder of it
 from __future__ import annotations
 
 import ast
+import atexit
 import json
+import shutil
 import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -106,7 +108,9 @@ def _markdown(notebook: Mapping[str, Any]) -> str:
 
 @cache
 def _folder(contrast: str) -> Path:
-    return Path(tempfile.mkdtemp(prefix=f"jawlab-rerun-{contrast}-"))
+    folder = Path(tempfile.mkdtemp(prefix=f"jawlab-rerun-{contrast}-"))
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)  # a session's, not kept
+    return folder
 
 
 def _needed(name: str) -> list[str]:
