@@ -39,6 +39,7 @@ import shutil
 import subprocess
 import sys
 import time
+import threading
 import tokenize
 from collections.abc import Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -47,7 +48,8 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
-from jawlab.book import provenance
+from jawlab.book import headline, provenance
+from jawlab.book import rerun as edition
 from jawlab.book.pages import (
     TABLE_DIR,  # the CSVs the notebooks write, next to each executed notebook
 )
@@ -79,6 +81,12 @@ RUNS_AFTER: dict[str, tuple[str, ...]] = {
 }
 #: The longest-running chapters: started first, so that the others fill in beside them.
 START_FIRST = ("sensitivity", "global")
+#: Names the file each chapter's kernel reports its progress to; the same name as
+#: ``jawlab.experiments.progress.PROGRESS_ENV`` (the book may not import that layer; a
+#: test checks that they agree).
+PROGRESS_ENV = "JAWLAB_PROGRESS"
+PROGRESS_EVERY = 15.0  # s: a line per running chapter at least (and at most) this often
+PROGRESS_POLL = 3.0  # s between two reads of the chapters' progress files
 
 
 def _usage_error(message: str) -> Exception:
@@ -285,13 +293,96 @@ def execution_order(names: Sequence[str],
     return order
 
 
+class ProgressPrinter:
+    """Prints, while chapters execute, one line per running chapter every ``every`` seconds:
+    the step its kernel last reported (``$JAWLAB_PROGRESS``, written by
+    ``jawlab.experiments.progress.report``), cases done of total and the time left, or only
+    that it is running and for how long.  Use it in a ``with``; :meth:`env` gives a
+    chapter's kernel its progress file, :meth:`started` / :meth:`finished` bracket it."""
+
+    def __init__(self, prefix: str = "jawlab.book", stream=None, *,
+                 every: float = PROGRESS_EVERY, poll: float = PROGRESS_POLL):
+        import tempfile
+
+        self.prefix, self.stream = prefix, stream
+        self.every, self.poll = every, poll
+        self.folder = Path(tempfile.mkdtemp(prefix="jawlab-progress-"))
+        self._running: dict[str, tuple[float, float]] = {}  # name: (started, last line)
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="jawlab-progress", daemon=True)
+
+    def __enter__(self) -> ProgressPrinter:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join()
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+    def path(self, name: str) -> Path:
+        return self.folder / f"{name}.json"
+
+    def env(self, name: str) -> dict[str, str]:
+        return {PROGRESS_ENV: str(self.path(name))}
+
+    def started(self, name: str) -> None:
+        with self._lock:
+            now = time.monotonic()
+            self._running[name] = (now, now)
+
+    def finished(self, name: str) -> None:
+        with self._lock:
+            self._running.pop(name, None)
+
+    def lines(self, now: float | None = None) -> list[str]:
+        """The lines due now (and mark them printed)."""
+        now = time.monotonic() if now is None else now
+        out = []
+        with self._lock:
+            for name, (t0, last) in list(self._running.items()):
+                if now - last < self.every:
+                    continue
+                self._running[name] = (t0, now)
+                what = progress_line(self.path(name))
+                out.append(f"{self.prefix}: {name}: "
+                           + (f"{what}; running {now - t0:.0f} s" if what
+                              else f"running, {now - t0:.0f} s"))
+        return out
+
+    def _loop(self) -> None:
+        while not self._stop.wait(self.poll):
+            for line in self.lines():
+                print(line, file=self.stream or sys.stdout, flush=True)
+
+
+def progress_line(path: Path) -> str | None:
+    """What a chapter's progress file says, in a few words: the step last reported, its
+    cases done of total and the estimated time left (None if nothing was reported)."""
+    import json
+
+    try:
+        content = json.loads(Path(path).read_text("utf-8"))
+        state = content["steps"][content["last"]]
+        text = f"{content['last']}, {state['done']} of {state['total']} done"
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    left = state.get("seconds_left")
+    if left is not None and state["done"] < state["total"]:
+        text += f", about {left:.0f} s left in this step"
+    return text
+
+
 def execute_all(jobs: Sequence[tuple[Path, Path, Mapping[str, Any]]], workers: int, *,
                 after: Mapping[str, Sequence[str]] | None = None,
-                env: Mapping[str, str] | None = None, report=None) -> dict[str, float]:
+                env: Mapping[str, str] | None = None, report=None,
+                progress: ProgressPrinter | None = None) -> dict[str, float]:
     """Execute notebooks, ``workers`` at a time, each starting only once the notebooks it
     runs after (``after``, default :data:`RUNS_AFTER`; names are the executed files' stems)
     have finished.  ``env`` is added to every kernel's environment; ``report(name, seconds,
-    error)`` is called as each one ends.  Returns the seconds each took; raises
+    error)`` is called as each one ends; ``progress`` prints how each is getting on.
+    Returns the seconds each took; raises
     :class:`BookError` listing the failures (a notebook whose dependency failed still runs:
     it computes what the store lacks)."""
     from jawlab.book.build import execute_notebook  # by its importable name, also under ``-m``
@@ -303,7 +394,14 @@ def execute_all(jobs: Sequence[tuple[Path, Path, Mapping[str, Any]]], workers: i
     seconds: dict[str, float] = {}
     errors: list[str] = []
 
+    def env_of(name: str) -> dict[str, str]:
+        if progress is not None:
+            progress.started(name)
+        return {**(env or {}), **(progress.env(name) if progress is not None else {})}
+
     def finished(name: str, result: tuple[str | None, float]) -> None:
+        if progress is not None:
+            progress.finished(name)
         error, took = result
         seconds[name] = took
         if error:
@@ -313,7 +411,7 @@ def execute_all(jobs: Sequence[tuple[Path, Path, Mapping[str, Any]]], workers: i
 
     if workers <= 1 or len(order) <= 1:
         for name in order:
-            finished(name, execute_notebook(*by_name[name], env))
+            finished(name, execute_notebook(*by_name[name], env_of(name)))
     else:
         done: set[str] = set()
         with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
@@ -322,7 +420,7 @@ def execute_all(jobs: Sequence[tuple[Path, Path, Mapping[str, Any]]], workers: i
             while waiting or running:
                 for name in [n for n in waiting if needs[n] <= done][: workers - len(running)]:
                     waiting.remove(name)
-                    running[pool.submit(execute_notebook, *by_name[name], env)] = name
+                    running[pool.submit(execute_notebook, *by_name[name], env_of(name))] = name
                 complete, _ = wait(running, return_when=FIRST_COMPLETED)
                 for future in complete:
                     name = running.pop(future)
@@ -333,9 +431,10 @@ def execute_all(jobs: Sequence[tuple[Path, Path, Mapping[str, Any]]], workers: i
     return seconds
 
 
-def _print_timing(name: str, seconds: float, error: str | None) -> None:
-    print(f"jawlab.book: {'FAILED' if error else 'executed'} {name} in {seconds:.0f} s",
-          flush=True)
+def _print_timing(name: str, seconds: float, error: str | None, *, prefix: str = "jawlab.book",
+                  stream=None) -> None:
+    print(f"{prefix}: {'FAILED' if error else 'executed'} {name} in {seconds:.0f} s",
+          file=stream or sys.stdout, flush=True)
 
 
 def default_workers(n: int) -> int:
@@ -481,8 +580,9 @@ def _build_locked(root: Path, *, workers: int | None, execute: bool, keep_cache:
         env = {CACHE_ENV: str(build_cache(root).resolve())}
         jobs = [(root / NOTEBOOK_DIR / f"{n}.ipynb", staging / NOTEBOOK_DIR / f"{n}.ipynb", {})
                 for n in chapters]
-        seconds = execute_all(jobs, workers or default_workers(len(jobs)), env=env,
-                              report=_print_timing)
+        with ProgressPrinter() as progress:
+            seconds = execute_all(jobs, workers or default_workers(len(jobs)), env=env,
+                                  report=_print_timing, progress=progress)
         # The results are complete: record how they were made, then the page that says so.
         facts = provenance.collect(root, build_start=started, build_end=provenance.now(),
                                    chapters_seconds=seconds)
@@ -522,31 +622,135 @@ def _rerun_config(root: Path, staging: Path, label: str, *, whole_book: bool) ->
     config = yaml.safe_load((root / "_config.yml").read_text("utf-8"))
     config["title"] = f"{config.get('title', 'jawlab')} — rerun: {label}"
     if not whole_book:
-        # Links to the narrative chapters, which a one-page rerun leaves out, stay plain text.
+        # Links to the pages a one-page rerun leaves out are plain text already
+        # (jawlab.book.rerun.unlink_missing); this keeps any other such link quiet.
         sphinx = config.setdefault("sphinx", {}).setdefault("config", {})
         sphinx["suppress_warnings"] = [*sphinx.get("suppress_warnings", ["myst.domains"]),
                                        "ref.doc"]
     (staging / "_config.yml").write_text(yaml.safe_dump(config, sort_keys=False), "utf-8")
 
 
+def _toc_pages(toc: Path) -> list[str]:
+    """Every page of a ``_toc.yml`` (paths from the book's root, no suffix)."""
+    import yaml
+
+    found: list[str] = []
+
+    def walk(node: Any) -> None:
+        if isinstance(node, dict):
+            for key in ("root", "file"):
+                if isinstance(node.get(key), str):
+                    found.append(str(Path(node[key]).with_suffix("")))
+            for value in node.values():
+                walk(value)
+        elif isinstance(node, list):
+            for value in node:
+                walk(value)
+
+    walk(yaml.safe_load(toc.read_text("utf-8")))
+    return found
+
+
+def page_titles(root: Path) -> dict[str, str]:
+    """Each page of the book by its path (``notebooks/peaks``, ``book/rerun``): its title."""
+    out = {}
+    for page in _toc_pages(root / "_toc.yml"):
+        for suffix in (".md", ".ipynb"):
+            source = root / f"{page}{suffix}"
+            if source.is_file():
+                title = edition.page_title(source)
+                if title:
+                    out[page] = title
+    return out
+
+
+#: Written into the cite page of a whole-book rerun, under its banner.
+CITE_RERUN = ("This book is a rerun of jawlab {version} with the inputs above: cite it as "
+              "such, with its supplement archive `{archive}`, whose `provenance.json` records "
+              "them (and the parameter file's content).")
+#: Appended to the intro of a whole-book rerun: every page's side-by-side table, glued
+#: by the provenance page (which runs last).
+INTRO_SIDE_BY_SIDE = f"""({edition.INTRO_LABEL})=
+## This rerun beside the paper's parameters
+
+Each page's headline numbers, in this rerun and with the paper's parameters, as every
+page shows its own at its end; the difference is this rerun's minus the paper's.
+
+```{{glue}} rerun_side_by_side
+:doc: ../notebooks/{PROVENANCE_PAGE}.ipynb
+```
+
+{{download}}`Download as CSV <../notebooks/tables/{headline.GATHERED_TABLE}>`
+"""
+
+
 def rerun(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, Any]],
-          outdir: Path, *, html: bool = True, label: str = "") -> Path | None:
+          outdir: Path, *, html: bool = True, label: str = "",
+          record: Mapping[str, Any] | None = None, baseline: Path | None = None,
+          command: str | None = None) -> Path | None:
     """Execute ``names`` with per-notebook ``values`` into ``outdir`` (in dependency order,
     sharing the results store ``outdir/cache`` or ``$JAWLAB_CACHE``); then (``html``) build
     their pages into ``outdir/html`` (from sources staged in ``outdir/.pages``, kept so that
     the paths in ``outdir/jupyter-book.log`` exist).  The committed notebooks and ``_build``
-    are untouched."""
+    are untouched.
+
+    ``record`` (:func:`jawlab.book.rerun.inputs_record`): what differs from the paper's
+    inputs.  When something does, every page opens with a banner naming it, the pages with
+    headline numbers (:data:`jawlab.book.headline.PAGES`) end with them beside the paper's
+    parameters' (computed where cheap, else read from ``baseline``, the tables folder of a
+    default build or rerun), and ``outdir/provenance.json`` records it (its ``"rerun"``).
+    """
     make_out_dir(outdir, "-o")
-    jobs = [(root / NOTEBOOK_DIR / f"{n}.ipynb", outdir / f"{n}.ipynb", values[n]) for n in names]
-    for _, dst, _ in jobs:
+    record = dict(record or edition.inputs_record({}, {}))
+    changed = edition.is_changed(record)
+    whole_book = set(names) == set(notebook_names(root))
+    present = None if whole_book else {f"{NOTEBOOK_DIR}/{n}" for n in names} | {
+        REFERENCES_PAGE}
+    titles = page_titles(root)
+    sources = outdir / ".sources"  # the notebooks as this rerun executes them
+    shutil.rmtree(sources, ignore_errors=True)
+    jobs = []
+    for n in names:
+        dst = outdir / f"{n}.ipynb"
         if dst.resolve().parent == (root / NOTEBOOK_DIR).resolve():
             raise _usage_error(f"-o {outdir}: would overwrite the committed notebooks")
+        tail = []
+        if changed and n in headline.PAGES:
+            tail = headline.side_by_side_cells(
+                n, baseline=None if baseline is None else str(baseline),
+                compute=headline.CHEAP_BASELINES.get(n, ""))
+        link = (f"{{ref}}`at the end of this page <{edition.SIDE_BY_SIDE_LABEL.format(page=n)}>`"
+                if tail else None)
+        banner = edition.banner_text(record, n, side_by_side=link) if changed else None
+        src = edition.prepare_notebook(root / NOTEBOOK_DIR / f"{n}.ipynb",
+                                       sources / f"{n}.ipynb", banner=banner,
+                                       page=f"{NOTEBOOK_DIR}/{n}", present=present,
+                                       titles=titles, tail=tail)
+        jobs.append((src, dst, values[n]))
     cache = os.environ.get(CACHE_ENV) or str((outdir / CACHE_DIR).resolve())
+    env = {CACHE_ENV: cache}
     started = provenance.now()
-    seconds = execute_all(jobs, default_workers(len(jobs)), env={CACHE_ENV: cache})
+    chapters = [j for j in jobs if j[1].stem != PROVENANCE_PAGE]
+    timing = {"prefix": "jawlab", "stream": sys.stderr}
+    with ProgressPrinter("jawlab", sys.stderr) as progress:
+        seconds = execute_all(chapters, default_workers(len(chapters)) if chapters else 1,
+                              env=env, progress=progress,
+                              report=lambda *a: _print_timing(*a, **timing)) if chapters else {}
+    # What made the results, the rerun's inputs included; then the page that says so.
+    facts = provenance.collect(root, build_start=started, build_end=provenance.now(),
+                               chapters_seconds=seconds, rerun=record)
+    if command:
+        facts["rebuild_command"] = command
+    facts_path = provenance.write(outdir / "provenance.json", facts)
+    for src, dst, params in jobs:
+        if dst.stem == PROVENANCE_PAGE:
+            error, took = execute_notebook(
+                src, dst, params, {**env, provenance.PROVENANCE_ENV: str(facts_path.resolve())})
+            _print_timing(PROVENANCE_PAGE, took, error, **timing)
+            if error:
+                raise BookError(error)
     if not html:
         return None
-    whole_book = set(names) == set(notebook_names(root))
     work = outdir / ".pages"
     shutil.rmtree(work, ignore_errors=True)
     # The staged sources and the Sphinx build stay in OUTDIR/.pages.
@@ -555,10 +759,10 @@ def rerun(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, An
     _rerun_config(root, staging, label or ", ".join(names), whole_book=whole_book)
     if not whole_book:
         # The notebook(s), and the bibliography their citations point to.
-        chapters = [f"{NOTEBOOK_DIR}/{n}" for n in names[1:]] + [REFERENCES_PAGE]
+        chapters_toc = [f"{NOTEBOOK_DIR}/{n}" for n in names[1:]] + [REFERENCES_PAGE]
         (staging / "_toc.yml").write_text(
             f"format: jb-book\nroot: {NOTEBOOK_DIR}/{names[0]}\nchapters:\n"
-            + "".join(f"  - file: {c}\n" for c in chapters), "utf-8")
+            + "".join(f"  - file: {c}\n" for c in chapters_toc), "utf-8")
     nb_dir = staging / NOTEBOOK_DIR
     nb_dir.mkdir(parents=True, exist_ok=True)
     for _, dst, _ in jobs:
@@ -566,11 +770,13 @@ def rerun(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, An
     for folder in (TABLE_DIR, MODEL_DIR):  # what the pages offer for download
         if (outdir / folder).is_dir():
             shutil.copytree(outdir / folder, nb_dir / folder, dirs_exist_ok=True)
+    archive = None
     if whole_book:  # the whole book rerun: its own supplement archive, linked as in a build
-        facts_path = provenance.write(outdir / "provenance.json", provenance.collect(
-            root, build_start=started, build_end=provenance.now(), chapters_seconds=seconds))
-        _stage_supplement(staging, write_supplement(root, staging, facts_path,
-                                                    outdir / archive_name()))
+        archive = archive_name(rerun=edition.record_hash(record) if changed else None)
+    _stage_rerun_pages(staging, record if changed else None, present=present, titles=titles,
+                       archive=archive)
+    if archive is not None:
+        _stage_supplement(staging, write_supplement(root, staging, facts_path, outdir / archive))
     built, output = jupyter_book(staging, work, strict=False,
                                  log=outdir / "jupyter-book.log")
     target = outdir / "html"
@@ -587,6 +793,31 @@ def rerun(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, An
         print(f"jawlab: {warnings} warning(s) while building the pages; see "
               f"{outdir / 'jupyter-book.log'}", file=sys.stderr)
     return target
+
+
+def _stage_rerun_pages(staging: Path, record: Mapping[str, Any] | None, *,
+                       present: set[str] | None, titles: Mapping[str, str],
+                       archive: str | None) -> None:
+    """The staged markdown pages of a rerun: the banner under each title (``record`` None:
+    nothing changed, none), the intro's gathered side-by-side table and the cite page's
+    note (a whole-book rerun), and links to pages left out as plain text (``present``)."""
+    from jawlab import __version__
+
+    for page in sorted((staging / "book").glob("*.md")):
+        name = f"book/{page.stem}"
+        if present is not None and name not in present:
+            continue
+        extra = append = ""
+        if record is not None and name == "book/cite" and archive:
+            extra = CITE_RERUN.format(version=__version__, archive=archive)
+        if record is not None and name == "book/intro" and present is None:
+            append = INTRO_SIDE_BY_SIDE
+        banner = None if record is None else edition.banner_text(
+            record, extra=extra, side_by_side=(
+                f"{{ref}}`on the introduction <{edition.INTRO_LABEL}>`" if present is None
+                else None))
+        edition.prepare_markdown(page, banner=banner, page=name, present=present,
+                                 titles=titles, append=append)
 
 
 # ------------------------------------------------------------------ command line
@@ -613,6 +844,11 @@ def add_notebook_command(sub: argparse._SubParsersAction, solvers: Sequence[str]
     p.add_argument("-o", "--output", default="out", metavar="OUTDIR",
                    help="output folder (default: out)")
     p.add_argument("--no-html", action="store_true", help="only execute, skip the HTML pages")
+    p.add_argument("--baseline", metavar="DIR",
+                   help="where to read the paper's parameters' values shown beside this "
+                   "rerun's, for the pages where computing them costs as much as the page: "
+                   "_build/executed of make book, or the folder of a rerun with the paper's "
+                   "parameters (default: computed only where cheap)")
     p.add_argument("--list-parameters", action="store_true",
                    help="print the notebook's parameters and defaults, then exit")
     p.set_defaults(func=cmd_notebook, solvers=tuple(solvers))
@@ -639,12 +875,16 @@ def cmd_notebook(args: argparse.Namespace) -> None:
     values = collect_parameters(known, args.pairs, params_file=args.params, sets=args.sets)
     check_values(values, known, args.solvers)
     per_notebook = {n: {k: v for k, v in values.items() if k in declared[n]} for n in names}
+    baseline = None if args.baseline is None else headline.baseline_tables(args.baseline)
+    record = edition.inputs_record(
+        per_notebook, {n: {k: p.default for k, p in declared[n].items()} for n in names})
     outdir = check_out_dir(args.output, "-o")
     label = "; ".join(
         ", ".join(map(str, v)) if isinstance(v, list) else f"{k}={v}" for k, v in values.items()
     ) or "defaults"
     try:
-        html = rerun(root, names, per_notebook, outdir, html=not args.no_html, label=label)
+        html = rerun(root, names, per_notebook, outdir, html=not args.no_html, label=label,
+                     record=record, baseline=baseline, command=_command(args))
     except BookError as exc:
         print(f"jawlab: error: {exc}", file=sys.stderr)
         raise SystemExit(1) from None
@@ -653,6 +893,23 @@ def cmd_notebook(args: argparse.Namespace) -> None:
     if html is not None:
         for n in names:
             print(html / NOTEBOOK_DIR / f"{n}.html")
+
+
+def _command(args: argparse.Namespace) -> str:
+    """The ``jawlab notebook`` command that makes this rerun again (the parameter file
+    by its name: its content is recorded beside it)."""
+    import shlex
+
+    words = ["jawlab", "notebook", args.name]
+    if args.params:
+        words += ["--params", Path(args.params).name]
+    for text in args.sets:
+        words += ["--set", text]
+    for key, value in args.pairs:
+        words += ["-p", key, value]
+    if args.baseline:
+        words += ["--baseline", args.baseline]
+    return shlex.join([*words, "-o", args.output])
 
 
 def main(argv: Sequence[str] | None = None) -> int:

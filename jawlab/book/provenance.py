@@ -24,6 +24,8 @@ PACKAGES = ("mujoco", "dm-control", "numpy", "scipy", "pandas", "statsmodels", "
 KEYS = ("jawlab_version", "git_commit", "git_dirty", "build_start", "build_end", "python",
         "platform", "cpu_model", "cores", "packages", "chapters_seconds", "repository_url",
         "rebuild_command")
+#: Only in a rerun's ``provenance.json``: what it changed (:func:`jawlab.book.rerun.inputs_record`).
+RERUN_KEY = "rerun"
 REBUILD_COMMAND = "make book"
 #: Set by the build for the provenance notebook: the path of the provenance file.
 PROVENANCE_ENV = "JAWLAB_PROVENANCE"
@@ -93,12 +95,14 @@ def repository_url(root: Path) -> str:
 
 
 def collect(root: Path, *, build_start: str, build_end: str,
-            chapters_seconds: Mapping[str, float]) -> dict[str, Any]:
-    """Every key of :data:`KEYS`, for a build of the book in ``root``."""
+            chapters_seconds: Mapping[str, float],
+            rerun: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Every key of :data:`KEYS`, for a build of the book in ``root``; for a rerun
+    (``rerun``: its record of inputs), :data:`RERUN_KEY` too."""
     from jawlab import __version__
 
     commit, dirty = git_state(root)
-    return {
+    facts = {
         "jawlab_version": __version__, "git_commit": commit, "git_dirty": dirty,
         "build_start": build_start, "build_end": build_end,
         "python": platform.python_version(), "platform": platform.platform(),
@@ -106,6 +110,9 @@ def collect(root: Path, *, build_start: str, build_end: str,
         "chapters_seconds": {k: round(float(v), 2) for k, v in chapters_seconds.items()},
         "repository_url": repository_url(root), "rebuild_command": REBUILD_COMMAND,
     }
+    if rerun is not None:
+        facts[RERUN_KEY] = dict(rerun)
+    return facts
 
 
 def write(path: Path, facts: Mapping[str, Any]) -> Path:

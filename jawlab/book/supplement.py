@@ -43,7 +43,11 @@ MODEL_DIR = "model"  # written next to the model notebook (jawlab.model.mjcf.wri
 _STAMP = (2004, 1, 1, 0, 0, 0)  # the paper's year: a fixed time stamp for every member
 
 
-def archive_name(version: str = __version__) -> str:
+def archive_name(version: str = __version__, *, rerun: str | None = None) -> str:
+    """``jawlab-<version>-supplement.zip``; a rerun's (``rerun``: the SHA-256 of its inputs,
+    :func:`jawlab.book.rerun.record_hash`) is ``jawlab-<version>-rerun-<8 hex>-supplement.zip``."""
+    if rerun:
+        return f"jawlab-{version}-rerun-{rerun[:8]}-supplement.zip"
     return f"jawlab-{version}-supplement.zip"
 
 

@@ -37,6 +37,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from jawlab.experiments import progress
 from jawlab.model.compiled import default_threads
 
 OnResult = Callable[[int, Any], None]
@@ -51,8 +52,9 @@ from jawlab.errors import ExecutionError  # noqa: E402  (re-exported)
 
 
 def _progress(total: int, desc: str, quiet: bool, unit: str = "chunk"):
-    return tqdm(total=total, desc=desc, unit=unit, disable=quiet or not sys.stderr.isatty(),
-                leave=False, dynamic_ncols=True)
+    bar = tqdm(total=total, desc=desc, unit=unit, disable=quiet or not sys.stderr.isatty(),
+               leave=False, dynamic_ncols=True)
+    return progress.tracked(bar, f"{desc or 'computing'} ({unit}s)", total)  # for the book's build
 
 
 def _mp_context():

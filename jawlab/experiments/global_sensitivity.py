@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from jawlab.experiments import progress
 from jawlab.experiments.store import RunStore, default_root
 from jawlab.model.directions import DIRECTIONS, HEADLINE, LOCATIONS, ST_CONF_LIMIT
 from jawlab.model.inputs import Factor, select_factors
@@ -636,8 +637,10 @@ def sobol_by_rule_teeth(base: JawParams, *, teeth: Sequence[str] | None = None, 
     if unknown:
         raise ValueError(f"known outputs for teeth not analysed: {', '.join(sorted(unknown))}")
     results = {}
-    for t in teeth:
+    for i, t in enumerate(teeth):
+        progress.report("Sobol' rule at every tooth (teeth)", i, len(teeth))
         results[t] = sobol_by_rule(base, tooth=t, seed=seed, known=known.get(t), **kwargs)
         if on_tooth is not None:
             on_tooth(results[t])
+    progress.report("Sobol' rule at every tooth (teeth)", len(teeth), len(teeth))
     return TeethRule(*rule_summary(results), results)
