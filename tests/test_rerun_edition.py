@@ -332,7 +332,10 @@ def test_peaks_rerun_shows_its_own_tables_beside_the_papers(tmp_path):
         headline.headlines("peaks", headline.frames_reader({"peaks-all.csv": paper}), "M1"))
     assert len(table) == 15 + 7
     np.testing.assert_allclose(table.rerun_value, expect.rerun_value)
-    np.testing.assert_allclose(table.paper_value, expect.paper_value, rtol=1e-9)
+    # The command prints six decimals.
+    np.testing.assert_allclose(table.paper_value, expect.paper_value, rtol=0, atol=1e-6)
+    assert list(table.quantity[:5]) == [f"Tooth, {d}, food at M1" for d in (
+        "occlusal", "protrusive", "retractive", "left", "right")]
     np.testing.assert_allclose(table.difference, table.rerun_value - table.paper_value)
     occlusal = mine[(mine.location == "tooth") & (mine.direction == "occlusion")
                     & (mine.tooth == "M1")].force_N.item()
@@ -340,3 +343,59 @@ def test_peaks_rerun_shows_its_own_tables_beside_the_papers(tmp_path):
     assert (table.difference.abs() > 0).any()  # a softer joint changes the peaks
     nb = nbformat.read(out / "peaks.ipynb", as_version=4)
     assert "{ref}`at the end of this page <rerun-side-by-side-peaks>`" in nb.cells[0].source
+
+
+def test_whole_book_rerun_stages_the_banner_the_intro_table_and_its_own_supplement(
+        tmp_path, monkeypatch):
+    """`jawlab notebook all --set ...` with nothing executed or built (stubs): what it
+    stages for Jupyter Book."""
+    import shutil
+
+    root = tmp_path / "project"
+    for name in (*book.BOOK_FILES, *book.BOOK_DIRS, "notebooks"):
+        if (ROOT / name).is_dir():
+            shutil.copytree(ROOT / name, root / name)
+        else:
+            root.mkdir(exist_ok=True)
+            shutil.copy2(ROOT / name, root / name)
+    executed = []
+
+    def execute(src, dst):  # the notebook as it would run, unexecuted
+        executed.append(src)
+        shutil.copy2(src, dst)
+
+    monkeypatch.setattr(book, "execute_all", lambda jobs, workers, **kw: [
+        execute(src, dst) for src, dst, _ in jobs] and {})
+    monkeypatch.setattr(book, "execute_notebook",
+                        lambda src, dst, params, env: execute(src, dst) or (None, 0.0))
+    monkeypatch.setattr(book, "write_supplement",
+                        lambda root, staging, facts, target: target.write_bytes(b"") or target)
+
+    def jupyter_book(src, work, strict, log):
+        (work / "_build" / "html").mkdir(parents=True)
+        log.write_text("")
+        return work / "_build" / "html", ""
+
+    monkeypatch.setattr(book, "jupyter_book", jupyter_book)
+    names = book.notebook_names(root)
+    record = _record(sets=["tmj.stiffness=5e4"], notebooks=names)
+    out = tmp_path / "out"
+    book.rerun(root, names, {n: {"overrides": ["tmj.stiffness=5e4"]} for n in names}, out,
+               record=record)
+    assert [p.stem for p in executed][-1] == "provenance"  # last: it gathers the others
+    staged = out / ".pages" / "src" / "book"
+    for page in staged.glob("*.md"):
+        title, rest = page.read_text("utf-8").split("\n", 1)
+        assert title.startswith("# ") and rest.lstrip().startswith("```{admonition} A rerun"), page
+    intro = (staged / "intro.md").read_text("utf-8")
+    assert "```{glue} rerun_side_by_side\n:doc: ../notebooks/provenance.ipynb" in intro
+    archive = archive_name(rerun=edition.record_hash(record))
+    assert (out / archive).is_file() and (staged / archive).is_file()
+    cite = (staged / "cite.md").read_text("utf-8")
+    assert f"a rerun of jawlab" in cite and archive in cite
+    assert "{download}`" + archive + "`" in cite  # the link points at this rerun's archive
+    for name in names:
+        nb = nbformat.read(out / ".sources" / f"{name}.ipynb", as_version=4)
+        assert "A rerun" in nb.cells[0].source
+        assert any("show_side_by_side" in c.source for c in nb.cells) == (name in headline.PAGES)
+    assert json.loads((out / "provenance.json").read_text())["rerun"] == record
