@@ -163,6 +163,14 @@ def test_global_keeps_the_top_three_of_either_run_and_marks_are_text():
     assert list(headline.display_frame(t).Difference) == ["changed", "same", "same", "same"]
 
 
+@pytest.mark.parametrize("page", sorted(headline.PAGES))
+def test_each_page_writes_the_tables_its_headline_numbers_are_read_from(page):
+    source = "".join(c.source for c in nbformat.read(ROOT / "notebooks" / f"{page}.ipynb",
+                                                     as_version=4).cells)
+    for csv in headline.PAGES[page][1]:
+        assert f'"{csv}"' in source, f"{page} no longer writes {csv}"
+
+
 def test_a_bad_baseline_is_refused_in_one_line(tmp_path):
     with pytest.raises(UsageError, match="not a folder"):
         headline.baseline_tables(tmp_path / "nowhere")
@@ -218,7 +226,12 @@ def test_report_writes_only_when_asked_and_says_how_far(tmp_path, monkeypatch):
 
 
 def test_progress_printer_prints_a_line_per_chapter_every_interval(tmp_path):
-    printer = book.ProgressPrinter("jawlab", io.StringIO(), every=15.0)
+    with book.ProgressPrinter("jawlab", io.StringIO(), every=15.0, poll=3600) as printer:
+        _printer_lines(printer)
+    assert not printer.folder.exists()
+
+
+def _printer_lines(printer):
     printer.started("peaks")
     printer.started("global")
     t0 = printer._running["peaks"][0]

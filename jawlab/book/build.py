@@ -22,7 +22,17 @@
 ``OUTDIR/NAME.ipynb`` (executed), ``OUTDIR/tables/*.csv`` and the HTML pages in
 ``OUTDIR/html/``; its results store is ``OUTDIR/cache/`` (kept, so a rerun into the same
 folder resumes) unless ``$JAWLAB_CACHE`` names another.  Bad input (an unknown notebook or
-parameter name, a parameter value jawlab rejects) exits with status 2 and one line.
+parameter name, a parameter value jawlab rejects, a ``--baseline`` that is not a default
+build's or rerun's) exits with status 2 and one line.  A rerun that changes any input is an
+edition of its own (:mod:`jawlab.book.rerun`): each of its pages opens with a banner naming
+what changed, the pages with headline numbers end with them beside the paper's parameters'
+(:mod:`jawlab.book.headline`), ``OUTDIR/provenance.json`` records the inputs, and a
+whole-book rerun's supplement is named by a hash of them.
+
+While chapters execute, both print a line per running chapter every
+:data:`PROGRESS_EVERY` seconds (:class:`ProgressPrinter`: the step, cases done of total and
+the time left, as each kernel reports them through ``jawlab.experiments.progress``), and a
+closing line with each chapter's seconds.
 
 The notebooks themselves hand their numbers, figures and tables to the prose
 through :mod:`jawlab.book.pages`.

@@ -38,7 +38,8 @@ import numpy as np
 import pandas as pd
 
 from jawlab.errors import UsageError
-from jawlab.model.directions import DIRECTIONS, HEADLINE, LOCATIONS
+from jawlab.book.tables import DIRECTION_ORDER
+from jawlab.model.directions import HEADLINE, LOCATIONS
 from jawlab.model.names import output_label, parameter_label
 
 HEADLINE_COLUMNS = ["page", "key", "quantity", "unit", "value", "text", "rank"]
@@ -72,7 +73,7 @@ def _peaks(read: Reader, tooth: str) -> list[dict]:
     peaks = _need(read, "peaks-all.csv")
     rows = []
     order = {(loc, d): i for i, (loc, d) in enumerate(
-        (loc, d) for loc in LOCATIONS for d in DIRECTIONS)}
+        (loc, d) for loc in LOCATIONS for d in DIRECTION_ORDER)}
     at = peaks[peaks.tooth == tooth]
     at = at.iloc[np.argsort([order.get((a, b), len(order)) for a, b in
                              zip(at.location, at.direction, strict=True)], kind="stable")]
@@ -282,13 +283,18 @@ def show_side_by_side(page: str, *, tooth: str, baseline: str | None = None,
 
     from jawlab.book.pages import glue_value, write_table
 
-    rerun = headlines(page, folder_reader(tables), tooth)
+    try:
+        rerun = headlines(page, folder_reader(tables), tooth)
+    except FileNotFoundError as missing:  # the page no longer writes it: say so, do not fail
+        rerun = pd.DataFrame([_row(page, "missing", f"(this page wrote no {missing})", "")],
+                             columns=HEADLINE_COLUMNS)
     paper, source = None, NOT_COMPUTED
     if computed is not None:
         paper = headlines(page, frames_reader(computed), tooth)
         source = "computed in this rerun, at the paper's parameters and the notebook's defaults"
     elif baseline is not None:
-        where = f"{Path(baseline).parent.name}/{Path(baseline).name}"
+        folder = Path(baseline)
+        where = folder.parent.parent if folder.parent.name == "notebooks" else folder.parent
         try:
             paper = headlines(page, folder_reader(baseline), tooth)
             source = f"read from the tables of the baseline {where}"
