@@ -677,14 +677,17 @@ def page_titles(root: Path) -> dict[str, str]:
 #: Written into the cite page of a whole-book rerun, under its banner.
 CITE_RERUN = ("This book is a rerun of jawlab {version} with the inputs above: cite it as "
               "such, with its supplement archive `{archive}`, whose `provenance.json` records "
-              "them (and the parameter file's content).")
+              "them.")
 #: Appended to the intro of a whole-book rerun: every page's side-by-side table, glued
 #: by the provenance page (which runs last).
 INTRO_SIDE_BY_SIDE = f"""({edition.INTRO_LABEL})=
 ## This rerun beside the paper's parameters
 
 Each page's headline numbers, in this rerun and with the paper's parameters, as every
-page shows its own at its end; the difference is this rerun's minus the paper's.
+page shows its own at its end; the difference is this rerun's minus the paper's. Pages
+whose values with the paper's parameters were not computed (they cost as much as the page;
+`--baseline DIR` reads them from a default build): {{glue:text}}`/notebooks/{PROVENANCE_PAGE}.ipynb::rerun_not_computed:s`.
+Their rerun values are on the pages, and in the table's download.
 
 ```{{glue}} rerun_side_by_side
 :doc: ../notebooks/{PROVENANCE_PAGE}.ipynb

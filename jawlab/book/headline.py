@@ -361,3 +361,12 @@ def gathered(tables: str | Path = "tables", pages: tuple[str, ...] = tuple(PAGES
         out[c] = out[c].fillna("")
     out["changed"] = out["changed"].astype("boolean")
     return out
+
+
+def with_paper_values(table: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
+    """The rows of a gathered table whose paper's-parameters value is known, and the pages
+    (in order) that have none (the intro lists those pages instead of their rows)."""
+    known = table.paper_value.notna() | (table.paper_text.fillna("").astype(str) != "")
+    pages = list(dict.fromkeys(table.page))
+    have = set(table.page[known])
+    return table[known].reset_index(drop=True), [p for p in pages if p not in have]

@@ -175,9 +175,9 @@ def banner_text(record: Mapping[str, Any], notebook: str | None = None, *,
         return None
     lines = ["```{admonition} A rerun: these inputs differ from the paper's",
              ":class: warning jawlab-rerun-banner", "",
-             "This page was computed again by `jawlab notebook` with the inputs below. Every "
-             "number on it comes from this rerun, also where the text speaks of the paper's "
-             "parameters.", "",
+             "This page is part of a rerun made by `jawlab notebook` with the inputs below. "
+             "Every number on it comes from this rerun, also where the text speaks of the "
+             "paper's parameters.", "",
              "| Input | This rerun | The paper's (default) |", "|:---|---:|---:|"]
     units = "Model parameters in the parameter file's units (landmarks in cm, forces in N, " \
         "stiffness in N/m)."
