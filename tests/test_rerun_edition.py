@@ -412,3 +412,27 @@ def test_whole_book_rerun_stages_the_banner_the_intro_table_and_its_own_suppleme
         assert "A rerun" in nb.cells[0].source
         assert any("show_side_by_side" in c.source for c in nb.cells) == (name in headline.PAGES)
     assert json.loads((out / "provenance.json").read_text())["rerun"] == record
+
+
+def test_side_by_side_reads_the_page_and_the_baseline(tmp_path, monkeypatch):
+    """What the cell a rerun appends writes: the rerun's numbers from its own tables, the
+    paper's from the baseline's, rerun minus paper between them."""
+    base = tmp_path / "base"
+    (base / "tables").mkdir(parents=True)
+    (base / "provenance.json").write_text(json.dumps({"rerun": _record()}))
+    _peaks_table().to_csv(base / "tables" / "peaks-all.csv", index=False)
+    page = tmp_path / "page"
+    (page / "tables").mkdir(parents=True)
+    _peaks_table(1.5).to_csv(page / "tables" / "peaks-all.csv", index=False)
+    monkeypatch.chdir(page)
+    headline.show_side_by_side("peaks", tooth="I1",
+                               baseline=str(headline.baseline_tables(base)))
+    table = pd.read_csv(page / "tables" / headline.TABLE.format(page="peaks"))
+    mine, theirs = _peaks_table(1.5), _peaks_table()
+    at = (mine.tooth == "I1")
+    assert sorted(table.rerun_value[:15]) == sorted(mine.force_N[at])
+    assert sorted(table.paper_value[:15]) == sorted(theirs.force_N[at])
+    m1 = mine[(mine.tooth == "M1") & (mine.location == "tooth")
+              & (mine.direction == "occlusion")].force_N.item()
+    assert table.rerun_value.iloc[15] == m1 and table.quantity.iloc[15].endswith("food at M1")
+    np.testing.assert_allclose(table.difference, table.rerun_value - table.paper_value)
