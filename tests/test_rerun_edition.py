@@ -23,7 +23,7 @@ from jawlab.book import rerun as edition
 from jawlab.book.supplement import archive_name
 from jawlab.errors import UsageError
 from jawlab.experiments import progress
-from jawlab.model.params import default_params, load_params
+from jawlab.model.params import default_params
 
 ROOT = Path(__file__).resolve().parents[1]
 CLI = "import sys; from jawlab.cli import main; sys.exit(main())"
@@ -405,7 +405,7 @@ def test_whole_book_rerun_stages_the_banner_the_intro_table_and_its_own_suppleme
     archive = archive_name(rerun=edition.record_hash(record))
     assert (out / archive).is_file() and (staged / archive).is_file()
     cite = (staged / "cite.md").read_text("utf-8")
-    assert f"a rerun of jawlab" in cite and archive in cite
+    assert "a rerun of jawlab" in cite and archive in cite
     assert "{download}`" + archive + "`" in cite  # the link points at this rerun's archive
     for name in names:
         nb = nbformat.read(out / ".sources" / f"{name}.ipynb", as_version=4)

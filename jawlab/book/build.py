@@ -48,8 +48,8 @@ import re
 import shutil
 import subprocess
 import sys
-import time
 import threading
+import time
 import tokenize
 from collections.abc import Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait

@@ -37,8 +37,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from jawlab.errors import UsageError
 from jawlab.book.tables import DIRECTION_ORDER
+from jawlab.errors import UsageError
 from jawlab.model.directions import HEADLINE, LOCATIONS
 from jawlab.model.names import output_label, parameter_label
 
@@ -201,13 +201,13 @@ def baseline_tables(folder: str | Path) -> Path:
     if not folder.is_dir():
         raise UsageError(f"{where}: not a folder (give _build/executed of make book, or the "
                          "folder of a rerun with the paper's parameters)")
-    for tables, facts in ((folder / "notebooks" / "tables", folder.parent / "provenance.json"),
-                          (folder / "tables", folder / "provenance.json")):
-        if tables.is_dir():
-            break
-    else:
+    layouts = ((folder / "notebooks" / "tables", folder.parent / "provenance.json"),
+               (folder / "tables", folder / "provenance.json"))
+    found = next((pair for pair in layouts if pair[0].is_dir()), None)
+    if found is None:
         raise UsageError(f"{where}: has no tables/ (give _build/executed of make book, or the "
                          "folder of a rerun with the paper's parameters)")
+    tables, facts = found
     if not facts.is_file():
         raise UsageError(f"{where}: no provenance.json beside it, so the parameters that made "
                          "it are not known")
