@@ -436,3 +436,33 @@ def test_side_by_side_reads_the_page_and_the_baseline(tmp_path, monkeypatch):
               & (mine.direction == "occlusion")].force_N.item()
     assert table.rerun_value.iloc[15] == m1 and table.quantity.iloc[15].endswith("food at M1")
     np.testing.assert_allclose(table.difference, table.rerun_value - table.paper_value)
+
+
+def test_the_default_build_carries_none_of_it(tmp_path, monkeypatch):
+    """`make book` (stubbed: nothing executed or rendered): the committed notebooks run as
+    they are, no page has a banner, the supplement keeps its name, provenance.json has no
+    rerun record."""
+    import shutil
+
+    root = tmp_path / "project"
+    for name in (*book.BOOK_FILES, *book.BOOK_DIRS, "notebooks"):
+        if (ROOT / name).is_dir():
+            shutil.copytree(ROOT / name, root / name)
+        else:
+            root.mkdir(exist_ok=True)
+            shutil.copy2(ROOT / name, root / name)
+    sources = []
+    monkeypatch.setattr(book, "execute_all", lambda jobs, workers, **kw: sources.extend(
+        src for src, _, _ in jobs) or {})
+    monkeypatch.setattr(book, "execute_notebook",
+                        lambda src, dst, params, env: sources.append(src) or (None, 0.0))
+    monkeypatch.setattr(book, "write_supplement",
+                        lambda root, staging, facts, target: target.write_bytes(b"") or target)
+    monkeypatch.setattr(book, "jupyter_book", lambda src, out, **kw: (out / "_build" / "html", ""))
+    monkeypatch.setattr(book, "check_html", lambda html: [])
+    book.build(root, workers=1)
+    assert {p.parent for p in sources} == {root / "notebooks"}
+    staged = root / "_build" / "executed" / "book"
+    assert not any("jawlab-rerun-banner" in p.read_text("utf-8") for p in staged.glob("*.md"))
+    assert (staged / archive_name()).is_file()
+    assert "rerun" not in json.loads((root / "_build" / "provenance.json").read_text())
