@@ -512,3 +512,19 @@ def test_built_book_shows_the_papers_figures_and_table4(item, page):
     else:
         text = [re.sub(r"<[^>]+>", "", t) for t in captions + headings]
         assert any(label.search(t) for t in text), f"{page}: no heading or caption names {item}"
+
+
+def test_a_cell_that_runs_too_long_is_one_line_not_an_internal_error(tmp_path, monkeypatch):
+    """A timed-out cell (a busy machine, sizes too large) ends the notebook with one line
+    naming the notebook and what to try, not papermill's exception."""
+    nb = nbformat.v4.new_notebook(cells=[
+        nbformat.v4.new_code_cell("x = 1", metadata={"tags": ["parameters"]}),
+        nbformat.v4.new_code_cell("import time\ntime.sleep(30)")])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    src = tmp_path / "slow.ipynb"
+    nbformat.write(nb, src)
+    monkeypatch.setattr(book, "CELL_TIMEOUT", 2)
+    error, seconds = book.execute_notebook(src, tmp_path / "out" / "slow.ipynb")
+    assert error is not None and error.startswith("slow: a cell ran longer than 2 s")
+    assert "\n" not in error and seconds < 30

@@ -73,7 +73,10 @@ BOOK_DIRS = ("book", "_static")
 REFERENCES_PAGE = "book/references"  # the page holding the bibliography
 #: Every notebook's parameters cell defines at least these (papermill's ``parameters`` tag).
 COMMON_PARAMETERS = ("params_file", "overrides", "tooth", "solver", "workers", "scheduler")
-CELL_TIMEOUT = 900  # s, per notebook cell
+#: s, per notebook cell: only against a hang.  The longest cell (the global chapter's
+#: analyses) takes about four minutes on a quiet 2-core machine and can take four times
+#: that on a busy one; 900 s was hit there.
+CELL_TIMEOUT = 3600
 #: The page reporting how the book was built: it runs last, once the others' times are known.
 PROVENANCE_PAGE = "provenance"
 #: Written in the book's sources where the supplement archive is linked; the staged copies
@@ -256,8 +259,15 @@ def execute_notebook(src: Path, dst: Path, parameters: Mapping[str, Any] | None 
                      env: Mapping[str, str] | None = None) -> tuple[str | None, float]:
     """Execute ``src`` into ``dst`` (cwd: dst's folder), with ``env`` added to the kernel's
     environment.  Returns (None on success, else one line; seconds taken)."""
+    import logging
+
     import papermill
+    from nbclient.exceptions import CellTimeoutError, DeadKernelError
     from papermill.exceptions import PapermillExecutionError
+
+    # papermill logs a timeout or a dead kernel itself, before raising: the one line below
+    # says it instead.
+    logging.getLogger("papermill").setLevel(logging.CRITICAL)
 
     _kernel_environment()
     dst.parent.mkdir(parents=True, exist_ok=True)
@@ -275,6 +285,13 @@ def execute_notebook(src: Path, dst: Path, parameters: Mapping[str, Any] | None 
     except PapermillExecutionError as exc:
         error = f"{src.stem}: cell {exc.exec_count} raised {exc.ename}: {exc.evalue} (see {dst})"
         return error, time.perf_counter() - t0
+    except CellTimeoutError:
+        return (f"{src.stem}: a cell ran longer than {CELL_TIMEOUT} s (a busy or slow machine, "
+                "or sizes too large for it: rerun when it is quieter, or with smaller sizes, "
+                f"e.g. -p sobol_n 256; see {dst})"), time.perf_counter() - t0
+    except DeadKernelError:
+        return (f"{src.stem}: the notebook's kernel died (out of memory, or killed); see "
+                f"{dst}"), time.perf_counter() - t0
     finally:
         for key, value in saved.items():
             if value is None:
