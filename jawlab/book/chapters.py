@@ -94,7 +94,9 @@ def global_numbers(*, agreement, check, comparison, envelope, indices, inputs, m
     by_output = sobol.indices.loc[sobol.indices.groupby(["location", "direction"]).ST.idxmax()]
     out["first_food_stiffness"] = int((by_output.parameter == "food_stiffness").sum())
     out["n_groups"] = len({sr.input_group(p) for p in spec["names"]})
-    out["n_influential"] = int((sobol.indices.groupby("parameter").ST.max() >= 0.05).sum())
+    out["st_annotate"] = sr.ST_INFLUENTIAL
+    out["n_influential"] = int((sobol.indices.groupby("parameter").ST.max()
+                                >= sr.ST_INFLUENTIAL).sum())
     stiff = sobol.indices[sobol.indices.parameter.isin(["tmj_stiffness", "food_stiffness"])]
     pivot = stiff.pivot_table(index=["location", "direction"], columns="parameter", values="ST")
     gap = (pivot.tmj_stiffness - pivot.food_stiffness).abs()
@@ -125,8 +127,13 @@ def global_numbers(*, agreement, check, comparison, envelope, indices, inputs, m
          f"{sr.in_sentence(sr.input_label(s2_top.parameter_2))}")
     out["s2_top_output"] = sr.in_sentence(sr.output_label(s2_top.location, s2_top.direction))
     out["s2_conf_median"] = s2.S2_conf.median()
-    out["s2_clause"] = ("so no single pair stands out" if len(significant) == 0
-         else "outlined in Fig. G4")
+    n_sig = len(significant)
+    out["s2_significant_text"] = (
+        f"{'none has' if n_sig == 0 else f'{n_sig:,d} ' + sr.agrees(n_sig, 'has', 'have')}")
+    out["s2_clause"] = ("so no single pair stands out: the interaction variance is spread "
+                        "over many pairs, none resolved from zero" if n_sig == 0 else
+                        f"outlined in Fig. G4; the other {len(s2) - n_sig:,d} cannot be told "
+                        "from zero")
 
 
     # Convergence
@@ -189,7 +196,146 @@ def global_numbers(*, agreement, check, comparison, envelope, indices, inputs, m
     out["strength_cv_rise_max"] = 100 * float((tooth_rows.cv_all - tooth_rows.cv_paper).max())
     rise = tooth_rows.loc[(tooth_rows.cv_all - tooth_rows.cv_paper).idxmax()]
     out["strength_cv_rise_output"] = f"{sr.DIRECTION_NAMES[rise.direction]} tooth"
+    out.update(_global_verdicts(out, sobol=sobol, strength_table=st, spec=spec))
     return out
+
+
+#: Morris sigma at least this share of mu* (median over the inputs that matter) means an
+#: input's effect changes across the input space.
+SIGMA_SUBSTANTIAL = 0.5
+#: The share of a tooth force's variance left to interactions (1 - sum S1) below which
+#: the page calls the joint effects "a modest part of the whole".
+INTERACTIONS_MODEST = 0.25
+#: Spearman's rho at least this large: two rankings are "broadly the same".
+RHO_SIMILAR = 0.7
+#: Two stiffnesses' ST closer than this are what the ratio argument expects.
+ST_GAP_SMALL = 0.05
+#: A 5th percentile below this share of the best estimate is "close to none at all".
+NEAR_ZERO_SHARE = 0.25
+
+
+def _size_phrase(a: float, b: float) -> str:
+    """``a`` beside ``b`` in words: within a factor of two "comparable to", else "small
+    beside" / "large beside"."""
+    if b <= 0 or a <= 0:
+        return "comparable to" if a == b else ("small beside" if a < b else "large beside")
+    ratio = a / b
+    return "comparable to" if 0.5 <= ratio <= 2 else ("small beside" if ratio < 0.5
+                                                        else "large beside")
+
+
+def _global_verdicts(out: dict[str, Any], *, sobol, strength_table, spec) -> dict[str, Any]:
+    """The global chapter's verdict words, from the numbers already in ``out``."""
+    v: dict[str, Any] = {}
+    ind = sobol.indices
+    v["sigma_clause"] = (
+        "an input's effect changes from one part of the input space to another, through "
+        "nonlinearity or through interaction with other inputs"
+        if out["sigma_ratio"] >= SIGMA_SUBSTANTIAL else
+        "the inputs' effects change little from one part of the input space to another")
+    # The protrusive force: one input or several, and is it the masseter's origin?
+    protr = ind[(ind.location == "tooth") & (ind.direction == "protrusion")].sort_values(
+        "ST", ascending=False)
+    first, second = protr.iloc[0], protr.iloc[1]
+    v["protrusion_governed"] = ("governed by a single input," if second.ST < 0.5 * first.ST
+                                else "led by")
+    masseter = sr.input_group(first.parameter) == "masseter_origin"
+    v["protrusion_masseter_clause"] = (
+        "which is the paper's finding that the masseter's origin decides whether the muscle "
+        "pushes the tooth forward or back" if masseter else
+        "where the paper found that the masseter's origin decides whether the muscle pushes "
+        "the tooth forward or back")
+    tooth_cv = {d: out[f"cv_{d}"] for d in sr.TABLE4_DIRECTIONS}
+    smallest = min(tooth_cv, key=tooth_cv.get) == "occlusion"
+    v["occlusion_cv_clause"] = (
+        f"but its spread is the smallest of the five tooth forces' to begin with (CV "
+        f"{out['cv_occlusion']:.0f} %, Table G2)" if smallest else
+        f"and its spread is not the smallest of the tooth forces' (CV {out['cv_occlusion']:.0f} "
+        "%, Table G2)")
+    tooth_inter = max(out[f"{d}_interactions"] for _, d in sr.HEADLINE)
+    v["interactions_clause"] = (
+        "the paper was right that inputs act together, but at the tooth the joint effects "
+        "are a modest part of the whole" if tooth_inter < INTERACTIONS_MODEST else
+        "the paper was right that inputs act together, and at the tooth the joint effects "
+        "are a large part of the whole")
+    # One at a time against all at once.
+    v["rho_pub_compare"] = ("lower" if out["rho_pub_median"] < out["rho_median"] else
+                            "not lower")
+    v["nofood_verb"] = ("raises" if out["rho_pub_nofood_median"] > out["rho_pub_median"] else
+                        "does not raise")
+    same = out["rho_median"] >= RHO_SIMILAR
+    wider = out["range_ratio_min"] > 1
+    v["ranking_size_sentence"] = (
+        ("The ranking is broadly the same" if same else "The ranking differs")
+        + ("; the size of the uncertainty is not." if wider and same else
+           ", and so does the size of the uncertainty." if wider else
+           "; so, largely, is the size of the uncertainty." if same else
+           "; the size of the uncertainty less so."))
+    v["spread_verdict"] = (
+        "When every input is uncertain at once, the predictions are less certain than even "
+        "the whole one-at-a-time design suggests, which is what the paper's Discussion "
+        "anticipated." if wider else
+        ("For most outputs, " if out["range_ratio_median"] > 1 else "For some outputs, ")
+        + "the predictions are less certain when every input is uncertain at once than the "
+        "whole one-at-a-time design suggests, but not for all: the paper's Discussion "
+        "expected it for all.")
+    # The paper's conclusions.
+    v["cv_ranking_verdict"] = ("This holds" if _robustness_ranking_holds(tooth_cv)
+                               else "This does not hold")
+    v["retraction_low_clause"] = (
+        ", so its lower end is close to no retractive force at all"
+        if out["p5_retraction"] < NEAR_ZERO_SHARE * out["best_retraction"] else
+        ", so even its lower end is well clear of no retractive force")
+    # "The temporalis and masseter origins and the laxity of the joint dominate": the input
+    # of largest ST of each tooth force belongs to one of them (or to food stiffness, the
+    # joint's laxity's twin in this model).
+    named = {"temporalis_origin", "masseter_origin", "tmj_stiffness", "food_stiffness"}
+    leaders = ind[ind.location == "tooth"].loc[
+        lambda t: t.groupby("direction").ST.idxmax()]
+    n_led = int(sum(sr.input_group(p) in named for p in leaders.parameter))
+    v["dominate_count"] = n_led
+    v["dominate_verdict"] = ("This holds too" if n_led == len(leaders) else
+                             f"This holds for {n_led} of the {len(leaders)} tooth forces")
+    food_top3 = out["top3_food_stiffness"]
+    v["food_heading"] = ("What changes: food stiffness matters." if food_top3 else
+                         "Food stiffness: still of little weight.")
+    v["ratio_expect_clause"] = (
+        "That is what one expects if only their ratio matters" if
+        out["stiff_st_gap_tooth"] <= ST_GAP_SMALL else
+        "That is more than one expects if only their ratio mattered")
+    joint_apart = out["stiff_st_gap_joint"] > out["stiff_st_gap_tooth"]
+    v["joint_company"] = ("At the joints the two part company" if joint_apart else
+                          "At the joints they stay as close")
+    tooth_st = ind[ind.location == "tooth"].pivot_table(index="direction", columns="parameter",
+                                                          values="ST")
+    food_tooth, tmj_tooth = (float(tooth_st[p].max()) for p in ("food_stiffness",
+                                                                 "tmj_stiffness"))
+    harmless = food_top3 == 0 and out["food_oat_max"] <= sr.FLAG_PERCENT
+    v["harmless_verdict"] = ("survives" if harmless else "does not survive")
+    v["ratio_matters_phrase"] = _as_much_phrase(food_tooth, tmj_tooth)
+    # Muscle strength.
+    st = strength_table.set_index(["location", "direction"])
+    bound = out["strength_cv_bound"]
+    v["strength_vs_occlusion"] = _size_phrase(bound, 100 * st.cv_paper[("tooth", "occlusion")])
+    v["strength_vs_retraction"] = _size_phrase(bound,
+                                               100 * st.cv_paper[("tooth", "retraction")])
+    strength_names = {f.name for f in sr.all_factors(sr.input_groups())
+                      if f.kind == "muscle_strength"}
+    top_all = {d: strength_table[(strength_table.location == "tooth")
+                                 & (strength_table.direction == d)].iloc[0].first_all
+               for d in ("occlusion", "retraction")}
+    labels = {sr.input_label(n) for n in strength_names}
+    occl_strength, retr_strength = (top_all[d] in labels for d in ("occlusion", "retraction"))
+    v["strength_conclusion"] = (
+        "its most reliable prediction, the occlusal force, is only as reliable as the muscle "
+        "forces put into the model, while its least reliable ones owe their spread to the "
+        "geometry and the joints whether or not strength is known"
+        if occl_strength and not retr_strength else
+        "with muscle strength uncertain, a strength factor "
+        + ("leads the occlusal force" if occl_strength else "does not lead the occlusal force")
+        + (" and the retractive force too" if retr_strength else
+           ", and the retractive force is still led by the geometry and the joints"))
+    return v
 
 
 def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, tooth
@@ -238,14 +384,62 @@ def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, t
     out["tmj_retr_max"] = tmj_retr.max_N
     out["food_pub_tooth_max"] = (sr.row_max_percent(comparison, "food_stiffness", "tooth",
                                                          source="published"))
+    # Does jawlab reproduce the paper's flat food row? By the page's own test of a cell:
+    # every published cell of the row within the larger tolerance.
+    tol = sr.TOLERANCES_N[1]
+    food_pub = comparison[comparison.published & (comparison.parameter == "food_stiffness")]
+    out["food_reproduces"] = ("reproduces" if (food_pub.worst_abs_diff_N <= tol).all()
+                              else "does not reproduce")
+    out["food_vs_tmj_phrase"] = _as_much_phrase(out["food_tooth_max"], out["tmj_tooth_max"])
+    # The two rows "nearly coincide" where they differ by under COINCIDE_SHARE of the
+    # larger row's largest percentage.
+    scale = max(out["food_tooth_max"], out["tmj_tooth_max"])
+    out["tooth_rows_coincide"] = ("they nearly do" if out["food_vs_tmj_tooth"]
+                                  <= COINCIDE_SHARE * scale else "they do not")
+    if out["food_vs_tmj_joint"] > out["food_vs_tmj_tooth"]:
+        out["joint_clause"] = (
+            f"At the joint they differ more (by up to {out['food_vs_tmj_joint']:.0f} "
+            "percentage points), probably because the two routes to the same ratio leave the "
+            "jaw displaced by different amounts, and the muscles' lines of action turn with "
+            "the jaw.")
+    else:
+        out["joint_clause"] = (
+            f"At the joint they differ no more (by up to {out['food_vs_tmj_joint']:.0f} "
+            "percentage points).")
 
     ratios = sr.stiffness_ratios(params)
     out["ratio_lo"] = ratios["food_row"][0]
     out["ratio_hi"] = ratios["food_row"][-1]
-    out["ratios_same"] = ("the same values in the opposite order"
-                          if ratios["food_row"] == ratios["tmj_row"] else "other values")
+    same = np.allclose(ratios["food_row"], ratios["tmj_row"], rtol=1e-9)
+    out["ratios_same"] = ("the same values in the opposite order, so to first order the "
+                          "two rows should coincide" if same else
+                          f"other values ({sr.and_list([f'{r:g}' for r in ratios['tmj_row']])}), "
+                          "so even to first order the two rows need not coincide")
     for key, value in sr.flag_agreement(comparison).items():
         out[f"flags_{key}"] = value
+    # jawlab's *** cells the paper lacks, the food-stiffness row apart (the page sets it
+    # aside) and its own cells counted separately.
+    ours = sr.flagged_cells(comparison, "ours")
+    paper_keys = sr.cell_keys(sr.flagged_cells(comparison, "published"))
+    extra = ours[[k not in paper_keys for k in sr.cell_keys_list(ours)]]
+    food_extra = extra[extra.parameter == "food_stiffness"]
+    out["flags_extra_other_text"] = sr.cells_text(extra[extra.parameter != "food_stiffness"])
+    out["flags_extra_food"] = len(food_extra)
+    out["flags_extra_split"] = out["flags_extra_other_text"] + (
+        "" if not len(food_extra) else
+        "; and, in the food-stiffness row the paper leaves unmarked, "
+        f"{sr.counted(len(food_extra), 'cell')} ("
+        + "; ".join(sr.in_sentence(sr.output_label(r.location, r.direction))
+                    for r in food_extra.itertuples()) + ")")
+
+    # Fig. S1: which rows stay within the larger tolerance in every published cell.
+    diff = sr.difference_matrix(comparison)
+    row_max = diff.max(axis=1)
+    within = [p for p in diff.index if row_max[p] <= tol]
+    beyond = [p for p in diff.index if row_max[p] > tol]
+    out["fig_diff_within_keys"] = ";".join(within)
+    out["fig_diff_beyond_keys"] = ";".join(beyond)
+    out["fig_diff_verdict"] = _rows_within_text(within, beyond, row_max, tol)
 
     # The right TMJ (jawlab only) and the robustness ranking at the tooth.
     right = comparison[(comparison.location == "tmj_right")
@@ -255,6 +449,8 @@ def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, t
     out["right_max_cell"] = (f"{sr.in_sentence(sr.parameter_label(top_right.parameter))}, "
                              f"{sr.DIRECTION_NAMES[top_right.direction]}")
     out["right_flags"] = int(right.flag.astype(bool).sum())
+    out["right_flags_text"] = (f"{sr.counted(out['right_flags'], 'cell')} "
+                               f"{sr.agrees(out['right_flags'], 'passes', 'pass')}")
     out["right_flagged"] = sr.cells_text(sr.flagged_cells(comparison, locations=("tmj_right",)))
     at_tooth = comparison[(comparison.location == "tooth")
                           & ~comparison.parameter.isin(["best_estimate", "food_stiffness"])]
@@ -262,7 +458,65 @@ def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, t
         sub = at_tooth[at_tooth.direction == direction]
         out[f"tooth_max_{direction}"] = sub.percent.max()
         out[f"tooth_pub_max_{direction}"] = sub.published_percent.max()
+    # The paper's ranking (occlusal force least sensitive, lateral more, antero-posterior
+    # most), tested on the largest percentages at the tooth, food stiffness apart.
+    out["ranking_verdict"] = ("holds" if _robustness_ranking_holds(
+        {d: out[f"tooth_max_{d}"] for d in sr.TABLE4_DIRECTIONS}) else "does not hold")
+    out["ranking_verdict_paper"] = ("holds" if _robustness_ranking_holds(
+        {d: out[f"tooth_pub_max_{d}"] for d in sr.TABLE4_DIRECTIONS}) else "does not hold")
+    # Are the differences from the paper what two implementations of one model give?
+    small = (summary["worst_abs_diff_N"] <= tol and summary["best_worst_abs_diff_N"] <= tol)
+    out["agreement_clause"] = (
+        "the rest are of the size one expects from two implementations of the same model "
+        "solved to a tolerance" if small else
+        f"the rest, up to {summary['worst_abs_diff_N']:.1f} N outside the food-stiffness row "
+        f"and {summary['best_worst_abs_diff_N']:.1f} N at the best estimate, are more than "
+        f"{tol:.0f} N: they are differences between this run's model and the paper's")
     return out
+
+
+#: Two Table 4 rows "nearly coincide" where their percentages differ by less than this
+#: share of the larger row's largest percentage.
+COINCIDE_SHARE = 0.1
+
+
+def _as_much_phrase(a: float, b: float) -> str:
+    """How ``a`` compares with ``b`` in words: "as much as" within 5 %, "nearly as much
+    as" down to 80 % of ``b``, else "more than" / "less than"."""
+    if abs(a - b) <= 0.05 * abs(b):
+        return "as much as"
+    if 0.8 * b <= a < b:
+        return "nearly as much as"
+    return "more than" if a > b else "less than"
+
+
+def _robustness_ranking_holds(top: dict[str, float]) -> bool:
+    """The paper's reading of its Table 4: the occlusal force's largest percentage below
+    both lateral ones, and both lateral ones below both antero-posterior ones."""
+    lateral = (top["left"], top["right"])
+    return (top["occlusion"] < min(lateral)
+            and max(lateral) < min(top["protrusion"], top["retraction"]))
+
+
+def _rows_within_text(within: list[str], beyond: list[str], row_max, tol: float) -> str:
+    """Fig. S1's verdict: the rows whose every published cell is within ``tol`` N of the
+    paper's, the others and how far they go."""
+    names = {p: sr.in_sentence(sr.parameter_label(p)) for p in [*within, *beyond]}
+    worst = max(beyond, key=lambda p: row_max[p]) if beyond else None
+    if not beyond:
+        return f"Every row stays within {tol:.0f} N of the paper's."
+    reach = (f"up to {row_max[worst]:.1f} N" if len(beyond) == 1 else
+             f"up to {row_max[worst]:.1f} N ({names[worst]})")
+    if not within:
+        return f"No row stays within {tol:.0f} N of the paper's; the differences reach {reach}."
+    if len(beyond) <= len(within):
+        verb = sr.agrees(len(beyond), "reaches", "reach")
+        return (f"Every row but {sr.and_list([names[p] for p in beyond])} stays within "
+                f"{tol:.0f} N of the paper's; {'that row' if len(beyond) == 1 else 'those rows'}"
+                f" {verb} {reach}.")
+    return (f"Only {sr.and_list([names[p] for p in within])} "
+            f"{sr.agrees(len(within), 'stays', 'stay')} within {tol:.0f} N of the paper's in "
+            f"every cell; the other rows reach {reach}.")
 
 
 #: Travers et al. (2000), in vivo (optoelectronic jaw tracking of 27 adult women): the mean
@@ -547,7 +801,95 @@ def recruitment_numbers(*, maxforce, levels, pulls, oat_rows, comparison, peaks_
     out["oat_verdict_N"] = ("larger" if rises_N > out["n_oat_inputs"] else "smaller")
     out.update({f"seconds_{k}": float(v) for k, v in seconds.items()})
     out["seconds_all"] = float(sum(seconds.values()))
+    out.update(_recruitment_verdicts(out, pulls=pulls, rest=rest, teeth=teeth,
+                                     comparison=comparison))
     return out
+
+
+#: Under the min/max effort, the largest activation "equals" the bite's fraction of the
+#: largest force when it is within this of it (activations are fractions of 1).
+MINMAX_LINEAR = 0.01
+#: A recruited load under this share of the peak is "much smaller".
+MUCH_SMALLER = 0.5
+
+
+def _recruitment_verdicts(out: dict[str, Any], *, pulls, rest, teeth, comparison
+                          ) -> dict[str, Any]:
+    """The recruitment chapter's verdict words and count phrases, from ``out``'s numbers."""
+    from jawlab.model.names import in_sentence, parameter_label
+
+    v: dict[str, Any] = {}
+    n_gaps = out["n_gaps"]
+    v["gaps_sentence"] = (
+        f"No maximum of the {out['n_maxima']:,d} gains {out['gap_shown']:.3f} N or more: the "
+        "searches found nothing above the best on/off pattern at any tooth." if not n_gaps
+        else f"{n_gaps:,d} of the {out['n_maxima']:,d} maxima "
+        f"{sr.agrees(n_gaps, 'gains', 'gain')} {out['gap_shown']:.3f} N or more, at "
+        f"{out['gap_teeth']}; at the other {sr.counted(out['gap_none_teeth'], 'tooth', 'teeth')}"
+        " the searches found nothing above the best on/off pattern.")
+    holds = out["gap_verdict"].startswith("holds")
+    v["gap_reason"] = (
+        f"(no maximum gains as much as {out['gain_limit_pct']:.0f} %): the jaw moves so little "
+        "that the forces stay close to linear in the activations, and where they bend, they "
+        "bend too little to move a maximum off a corner by much" if holds else
+        f"(a maximum gains {out['gain_limit_pct']:.0f} % or more): the jaw moves enough on its "
+        "springs for a maximum to lie inside the box, off the corners the paper searched")
+    # Towards the back of the arcade, less (or not less) pushes the tooth forward.
+    forward = pulls[pulls.food_z_N > 0].groupby("tooth").food_z_N.sum()
+    front, back = (float(forward.get(t, 0.0)) for t in (teeth[0], teeth[-1]))
+    v["arcade_forward_clause"] = ("towards the back of the arcade less does" if back < front
+                                  else "towards the back of the arcade no less does")
+    if out["weakest_tooth"] != "none":
+        n_fwd, n_all = out["n_forward_weakest"], out["n_actuators"]
+        pull_back = ("the only pull back is the jaw's own weight resting on the food"
+                     if n_fwd == n_all else
+                     f"{sr.counted(n_all - n_fwd, 'muscle')} pull it back besides the jaw's "
+                     "own weight resting on the food")
+        v["weakest_sentence"] = (
+            f"at {out['weakest_tooth']}, where the straight bite is weakest "
+            f"({out['weakest_reach']:.1f} N), {n_fwd:d} of the {n_all:d} muscles push the "
+            f"tooth forward, and {pull_back} ({out['rest_back_weakest']:.1f} N).")
+    else:
+        v["weakest_sentence"] = "here every straight bite is within reach."
+    v["minmax_clause"] = (
+        ": the muscles of the strongest pattern all work at that fraction, as they would if "
+        "the forces were linear in the activations" if out["minmax_dev"] <= MINMAX_LINEAR else
+        ", more than the forces' being linear in the activations would allow")
+    for key in ("n_in_half", "n_in_smith"):
+        n = out[key]
+        v[f"{key}_phrase"] = ("none stays" if not n else f"{n:d} {sr.agrees(n, 'stays', 'stay')}")
+    n_pulled = out["n_pulled"]
+    v["pulled_sentence"] = (
+        "In no recruitment is the working-side joint's load negative." if not n_pulled else
+        f"In {sr.counted(n_pulled, 'recruitment')} (at {out['pulled_teeth']}) the "
+        "working-side joint's load is negative: its spring is in tension, the condyle pulled "
+        "down and away from the skull.")
+    for side in ("left", "right"):
+        n = out[f"oat_{side}_rises"]
+        v[f"oat_{side}_rises_text"] = f"{n:d} of the {out['n_oat_inputs']:d} inputs " + (
+            sr.agrees(n, "matters", "matter"))
+    share = out["oat_left_best_N"] / out["oat_left_best_peak_N"]
+    small = abs(share) < MUCH_SMALLER
+    v["loads_compare"] = ("But the percentages are of much smaller loads" if small else
+                          "The percentages are of loads not much smaller than the peaks")
+    left = comparison[comparison.location == "tmj_left"]
+    median = float(left.percent_recruited.median())
+    matter = [p for p in ("tmj_stiffness", "food_stiffness")
+              if out[f"oat_left_{p}"] >= median]
+    v["stiff_matter_clause"] = (
+        "Both stiffnesses matter for the recruited load" if len(matter) == 2 else
+        f"Of the two stiffnesses only {in_sentence(parameter_label(matter[0]))} is among the "
+        "inputs that matter most for the recruited load" if matter else
+        "Neither stiffness is among the inputs that matter most for the recruited load")
+    v["stiff_matter_median"] = median
+    v["stiff_share_tail"] = ("and a small working-side load shifts by a large fraction of "
+                             "itself" if small else "and the working-side load shifts with them")
+    v["oat_summary_tail"] = (
+        "the uncertain inputs move a sub-maximal bite's small working-side load by a large "
+        "fraction" if out["oat_verdict"].startswith("less") and small else
+        "the uncertain inputs move a sub-maximal bite's joint loads by fractions like those "
+        "of the peaks")
+    return v
 
 
 def teeth_numbers(*, paper, with_strength, reference, sobol_n, n_start, n_max, seconds,
@@ -639,4 +981,16 @@ def teeth_numbers(*, paper, with_strength, reference, sobol_n, n_start, n_max, s
     out["teeth_strength_verdict"] = (
         "true at every tooth" if lead_strength == len(teeth) and other == 0 else
         "true only at some teeth")
+    # Does the ranking at the reference tooth carry along the row?
+    moves_little = out["teeth_paper_rho_min"] >= RHO_SIMILAR
+    out["teeth_rank_verdict"] = ("The ranking as a whole moves little" if moves_little
+                                 else "The ranking as a whole moves")
+    changes = sum(out[f"teeth_paper_{d}_changes"] for _, d in sr.HEADLINE)
+    out["teeth_conclusion"] = (
+        f"So the analysis at {reference} names the inputs that matter at every tooth"
+        + (", but not always their order." if changes or out["teeth_paper_unclear"]
+           else ", and their order.")
+        if moves_little else
+        f"So the analysis at {reference} does not speak for every tooth: the inputs that "
+        "matter change along the row.")
     return out

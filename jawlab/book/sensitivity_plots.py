@@ -20,6 +20,7 @@ from jawlab.book.sensitivity_tables import (
     LOCATION_NAMES,
     OAT_PARAMETERS,
     ST_CONF_LIMIT,
+    ST_INFLUENTIAL,
     input_group,
     input_label,
     output_label,
@@ -224,8 +225,13 @@ def sobol_bars(indices: pd.DataFrame, outputs: Sequence[tuple[str, str]], k: int
     return fig
 
 
+#: Total indices at least this large are written into Fig. G3's cells (and make an input
+#: "influential" in the page's count).
+ST_ANNOTATE = ST_INFLUENTIAL
+
+
 def index_heatmap(matrix: pd.DataFrame, *, label: str = "Total Sobol' index ST",
-                  annotate_above: float = 0.05) -> Figure:
+                  annotate_above: float = ST_ANNOTATE) -> Figure:
     """Heat map of an index (rows: inputs, columns: (location, direction) outputs), with
     the values of cells above ``annotate_above`` written in."""
     import seaborn as sns
@@ -244,51 +250,81 @@ def index_heatmap(matrix: pd.DataFrame, *, label: str = "Total Sobol' index ST",
     return fig
 
 
-#: Second-order indices at least this large (in size) are written into Fig. G4's cells.
+#: Kept for callers: Fig. G4 now writes in every resolved pair and no other.
 S2_ANNOTATE = 0.02
+#: Colour of a pair whose interval spans zero (not told apart from no interaction).
+S2_UNRESOLVED = "0.91"
+
+
+def _s2_text(v: float) -> str:
+    """``0.083`` -> ``.08``, ``-0.051`` -> ``−.05`` (cells a fifth of an inch wide)."""
+    text = f"{abs(v):.2f}"
+    text = text[1:] if text.startswith("0.") else text
+    return ("\u2212" if v < 0 else "") + text
 
 
 def s2_heatmaps(matrices: dict[tuple[str, str], pd.DataFrame],
                 significant: dict[tuple[str, str], set] | None = None,
                 annotate_above: float = S2_ANNOTATE) -> Figure:
     """Second-order Sobol' indices among a few inputs, one lower-triangle panel per output
-    (inputs numbered; the key is on the first panel), on a colour scale centred on zero
-    (estimates scatter around it); values of at least ``annotate_above`` in size are
-    written in and the pairs of ``significant`` (95 % interval excluding zero, on either
-    side) are outlined."""
-    import seaborn as sns
+    (inputs numbered; the key is the first panel's row labels).
 
+    Only the pairs of ``significant`` (95 % interval excluding zero, on either side) are
+    coloured, outlined and written in; every other pair is drawn in plain grey, since its
+    estimate cannot be told from zero (negative estimates are the estimator's scatter).
+    The colour scale is centred on zero and spans the significant values.
+    ``annotate_above`` is kept for callers: a significant value smaller than it is still
+    written in (its outline says it is resolved)."""
+    import seaborn as sns
+    from matplotlib.colors import ListedColormap
+
+    del annotate_above  # every resolved pair is labelled, no other
+    significant = significant or {}
     n = len(matrices)
     first = next(iter(matrices.values()))
     names = list(first.index)
     m = len(names)
-    vmax = max(0.02, max(float(np.nanmax(np.abs(x.to_numpy()))) for x in matrices.values()))
-    fig, axes = plt.subplots(1, n, figsize=(WIDTH, 0.3 * m + 1.9), layout="constrained",
-                             sharey=True)
-    axes = np.atleast_1d(axes)
-    mask = np.triu(np.ones((m - 1, m - 1), dtype=bool), k=1)
-    for i, (ax, ((loc, d), mat)) in enumerate(zip(axes, matrices.items(), strict=True)):
-        values = mat.loc[names[1:], names[:-1]].to_numpy(dtype=float)
-        annot = np.vectorize(lambda v: f"{v:.2f}" if np.isfinite(v) and abs(v) >= annotate_above
-                             else "")(values)
-        sns.heatmap(values, mask=mask, ax=ax, cmap="vlag", vmin=-vmax, vmax=vmax, annot=annot,
-                    fmt="", annot_kws={"fontsize": 7}, linewidths=0.4, linecolor="white",
-                    cbar=i == n - 1, cbar_kws={"label": "S2 (share of variance)", "shrink": 0.9})
-        for a, b in (significant or {}).get((loc, d), set()):
+    shown = []
+    for (loc, d), mat in matrices.items():
+        sig = np.zeros((m - 1, m - 1), dtype=bool)
+        for a, b in significant.get((loc, d), set()):
             if a in names and b in names:
                 r, c = sorted((names.index(a), names.index(b)), reverse=True)
-                ax.add_patch(plt.Rectangle((c, r - 1), 1, 1, fill=False, edgecolor="#D55E00",
-                                           linewidth=1.6))
+                sig[r - 1, c] = True
+        shown.append((sig, mat.loc[names[1:], names[:-1]].to_numpy(dtype=float)))
+    resolved = [abs(v) for sig, values in shown for v in values[sig] if np.isfinite(v)]
+    vmax = max(0.02, max(resolved, default=0.0))
+    fig, axes = plt.subplots(1, n, figsize=(WIDTH, 0.3 * m + 2.1), layout="constrained",
+                             sharey=True)
+    axes = np.atleast_1d(axes)
+    upper = np.triu(np.ones((m - 1, m - 1), dtype=bool), k=1)
+    grey = ListedColormap([S2_UNRESOLVED])
+    for i, (ax, (sig, values), (loc, d)) in enumerate(zip(axes, shown, matrices, strict=True)):
+        sns.heatmap(np.zeros_like(values), mask=upper | sig, ax=ax, cmap=grey, cbar=False,
+                    linewidths=0.4, linecolor="white")
+        annot = np.where(sig, np.vectorize(_s2_text)(np.nan_to_num(values)), "")
+        sns.heatmap(values, mask=upper | ~sig, ax=ax, cmap="vlag", vmin=-vmax, vmax=vmax,
+                    annot=annot, fmt="", annot_kws={"fontsize": 7.5}, linewidths=0.4,
+                    linecolor="white", cbar=i == n - 1,
+                    cbar_kws={"label": "S2, interval excluding zero", "shrink": 0.9})
+        for r, c in zip(*np.nonzero(sig), strict=True):
+            ax.add_patch(plt.Rectangle((c, r), 1, 1, fill=False, edgecolor="#D55E00",
+                                       linewidth=1.6))
         ax.set_xticks(np.arange(m - 1) + 0.5, [str(k + 1) for k in range(m - 1)], rotation=0,
                       fontsize=8)
         ax.set_yticks(np.arange(m - 1) + 0.5,
                       [f"{input_label(p)}  {k + 2}" for k, p in enumerate(names[1:])],
                       rotation=0, fontsize=8)
-        ax.set_title(output_label(loc, d), fontsize=9.5)
+        ax.set_title(output_label(loc, d) + f"\n{int(sig.sum())} resolved", fontsize=9)
         ax.set_xlabel("input number", fontsize=8.5)
         ax.grid(False)
     axes[0].text(0.98, 0.98, f"1: {input_label(names[0])}", transform=axes[0].transAxes,
                  ha="right", va="top", fontsize=7.5, color="0.2")
+    fig.legend(handles=[plt.Rectangle((0, 0), 1, 1, facecolor=S2_UNRESOLVED),
+                        plt.Rectangle((0, 0), 1, 1, fill=False, edgecolor="#D55E00",
+                                      linewidth=1.6)],
+               labels=["interval spans zero", "interval excludes zero"], loc="outside lower center",
+               ncol=2, fontsize=8, frameon=False)
     return fig
 
 

@@ -59,6 +59,9 @@ LANDMARKS = tuple(g.name for g in paper_groups() if g.kind == "landmark")
 STIFFNESSES = tuple(g.name for g in paper_groups() if g.kind == "stiffness")
 #: Percentiles bounding the "middle" of a sampled distribution (its central 90 %).
 PERCENTILES = (5, 95)
+#: An input is "influential" for an output where its total index ST reaches this (the
+#: values Fig. G3 writes in).
+ST_INFLUENTIAL = 0.05
 
 # Some imports above are re-exported for the sensitivity pages (noqa: F401 on them).
 
@@ -762,6 +765,18 @@ def and_list(items: Sequence[str]) -> str:
     if not items:
         return "none"
     return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def counted(n: int, noun: str, plural: str | None = None, *, zero: str = "no") -> str:
+    """``(1, "cell")`` -> ``1 cell``, ``(3, "cell")`` -> ``3 cells``, ``(0, "cell")`` ->
+    ``no cells`` (``zero``: the word for none; ``plural``: where it is not ``noun + "s"``)."""
+    word = noun if n == 1 else (plural or noun + "s")
+    return f"{zero if n == 0 else f'{n:,d}'} {word}"
+
+
+def agrees(n: int, singular: str, plural: str) -> str:
+    """The verb that agrees with a count: ``(1, "passes", "pass")`` -> ``passes``."""
+    return singular if n == 1 else plural
 
 
 def teeth_indices(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:
