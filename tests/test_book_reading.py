@@ -140,3 +140,89 @@ def test_the_global_page_shows_the_analysis_at_every_tooth():
     assert len(rows) == 1 + 2 * 8, "a header and a row per tooth for each input set"
     for csv in ("global-teeth.csv", "global-teeth-indices.csv"):
         assert re.search(rf'href="[^"]*{re.escape(csv)}"', section), csv
+
+
+# ------------------------------------------------------------------ issue 17, item 6:
+# what a reader found on the sensitivity, global and recruitment pages
+def _page_text(name: str) -> str:
+    return (HTML / "notebooks" / f"{name}.html").read_text("utf-8")
+
+
+#: A count of one beside a plural noun ("1 cells pass"), on any page.
+ONE_PLURAL = re.compile(r"(?<![\d.,])1 (cells|inputs|recruitments|maxima|teeth|pairs|outputs|"
+                        r"muscles|rows|forces)\b")
+
+
+@needs_html
+def test_no_page_counts_one_in_the_plural():
+    found = [f"{page.name}: {m.group(0)}" for page in PAGES
+             for m in ONE_PLURAL.finditer(_prose(page) + " ".join(_captions(page)))]
+    assert not found, found
+
+
+@needs_html
+def test_the_global_page_opens_with_its_own_words_and_cites_the_paper():
+    prose = _prose(HTML / "notebooks" / "global.html")
+    opening = prose[:prose.find("Morris's screening")]
+    assert "was out computational" not in opening and "was out of" not in opening
+    assert "multifactorial" in opening
+    assert re.search(r'href="[^"]*references[^"]*#id\d*"|sellers', _page_text("global")[
+        :_page_text("global").find("Morris")], flags=re.I), "the paper cited in the opening"
+
+
+@needs_html
+def test_table_s4_is_shown_not_folded():
+    page = _page_text("sensitivity")
+    at = page.find('id="tbl-sens-tmj-left"')
+    assert at > 0, "Table S4 on the page"
+    before = page[:at]
+    # not inside an unclosed <details> (a dropdown) when the table starts
+    assert before.count("<details") == before.count("</details>"), "Table S4 is in a dropdown"
+
+
+@needs_html
+def test_the_food_stiffness_row_is_set_aside_consistently():
+    prose = _prose(HTML / "notebooks" / "sensitivity.html")
+    start = prose.find("With food stiffness set aside")
+    assert start >= 0
+    rest = prose[start:]
+    m = re.search(r"cells it marks that the paper does not, outside the food-stiffness row: (.*?)"
+                  r"(?:; and, in the food-stiffness row|; cells the paper marks)", rest)
+    assert m, rest[:400]
+    assert "food stiffness" not in m.group(1), m.group(1)
+
+
+@needs_html
+def test_fig_s1_caption_says_which_rows_stay_within_the_tolerance():
+    cap = next(c for c in _captions(HTML / "notebooks" / "sensitivity.html")
+               if c.startswith("Fig. S1."))
+    assert "a few newtons" not in cap
+    assert re.search(r"(Every row|No row|Only .+) .*within \d+ N", cap), cap
+
+
+@needs_html
+def test_fig_g4_caption_says_only_resolved_pairs_are_coloured():
+    cap = next(c for c in _captions(HTML / "notebooks" / "global.html")
+               if c.startswith("Fig. G4."))
+    assert "Only those pairs are coloured" in cap and "grey" in cap, cap
+
+
+@needs_html
+def test_table_a2_fits_the_page():
+    """Table A2 has few enough columns, with short enough headers, to fit the text column
+    (it was clipped at 1300 px: its "Ratio" column fell off the right)."""
+    page = _page_text("recruitment")
+    at = page.find('id="tbl-recruitment-tooth"')
+    assert at > 0
+    table = page[page.rfind("<table", 0, at) if page.rfind("<table", 0, at) > page.rfind(
+        "</table>", 0, at) else page.find("<table", at):]
+    table = table[:table.find("</table>")]
+    headers = [htmllib.unescape(re.sub(r"<[^>]+>", "", h)).strip()
+               for h in re.findall(r"<th[^>]*>(.*?)</th>", table, flags=re.S)]
+    assert "Ratio" in " ".join(headers) or any("ratio" in h.lower() for h in headers), headers
+    cells = [re.findall(r"<td[^>]*>(.*?)</td>", r, flags=re.S)
+             for r in re.findall(r"<tr>(.*?)</tr>", table, flags=re.S)]
+    widest = [max(len(htmllib.unescape(re.sub(r"<[^>]+>", "", c)).strip()) for c in col)
+              for col in zip(*[r for r in cells if r], strict=False)]
+    # Roughly 7 px per character at the table's font, plus padding, in the ~800 px column.
+    assert sum(max(w, 4) * 7 + 16 for w in widest) <= 820, (headers, widest)
