@@ -384,12 +384,19 @@ def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, t
     out["tmj_retr_max"] = tmj_retr.max_N
     out["food_pub_tooth_max"] = (sr.row_max_percent(comparison, "food_stiffness", "tooth",
                                                          source="published"))
+    out["food_pub_max"] = sr.row_max_percent(comparison, "food_stiffness", source="published")
     # Does jawlab reproduce the paper's flat food row? By the page's own test of a cell:
     # every published cell of the row within the larger tolerance.
     tol = sr.TOLERANCES_N[1]
     food_pub = comparison[comparison.published & (comparison.parameter == "food_stiffness")]
     out["food_reproduces"] = ("reproduces" if (food_pub.worst_abs_diff_N <= tol).all()
                               else "does not reproduce")
+    n_off = int((food_pub.worst_abs_diff_N > tol).sum())
+    out["food_reproduces_sentence"] = (
+        f"jawlab reproduces that row: each of its {len(food_pub)} cells is within {tol:.0f} N "
+        "of the paper's." if not n_off else
+        f"jawlab does not reproduce that row: {n_off} of its {len(food_pub)} cells differ "
+        f"from the paper's by more than {tol:.0f} N.")
     out["food_vs_tmj_phrase"] = _as_much_phrase(out["food_tooth_max"], out["tmj_tooth_max"])
     # The two rows "nearly coincide" where they differ by under COINCIDE_SHARE of the
     # larger row's largest percentage.
@@ -834,11 +841,11 @@ def _recruitment_verdicts(out: dict[str, Any], *, pulls, rest, teeth, comparison
         "bend too little to move a maximum off a corner by much" if holds else
         f"(a maximum gains {out['gain_limit_pct']:.0f} % or more): the jaw moves enough on its "
         "springs for a maximum to lie inside the box, off the corners the paper searched")
-    # Towards the back of the arcade, less (or not less) pushes the tooth forward.
-    forward = pulls[pulls.food_z_N > 0].groupby("tooth").food_z_N.sum()
-    front, back = (float(forward.get(t, 0.0)) for t in (teeth[0], teeth[-1]))
-    v["arcade_forward_clause"] = ("towards the back of the arcade less does" if back < front
-                                  else "towards the back of the arcade no less does")
+    # Towards the back of the arcade, do the muscles pull the tooth back less?
+    backward = -pulls[pulls.food_z_N < 0].groupby("tooth").food_z_N.sum()
+    front, back = (float(backward.get(t, 0.0)) for t in (teeth[0], teeth[-1]))
+    v["arcade_back_pull_clause"] = ("towards the back of the arcade less does" if back < front
+                                    else "towards the back of the arcade no less does")
     if out["weakest_tooth"] != "none":
         n_fwd, n_all = out["n_forward_weakest"], out["n_actuators"]
         pull_back = ("the only pull back is the jaw's own weight resting on the food"
