@@ -132,8 +132,8 @@ def global_numbers(*, agreement, check, comparison, envelope, indices, inputs, m
         f"{'none has' if n_sig == 0 else f'{n_sig:,d} ' + sr.agrees(n_sig, 'has', 'have')}")
     out["s2_clause"] = ("so no single pair stands out: the interaction variance is spread "
                         "over many pairs, none resolved from zero" if n_sig == 0 else
-                        f"outlined in Fig. G4; the other {len(s2) - n_sig:,d} cannot be told "
-                        "from zero")
+                        f"the largest of them outlined in Fig. G4; the other "
+                        f"{len(s2) - n_sig:,d} cannot be told from zero")
 
 
     # Convergence

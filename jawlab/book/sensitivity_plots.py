@@ -252,14 +252,19 @@ def index_heatmap(matrix: pd.DataFrame, *, label: str = "Total Sobol' index ST",
 
 #: Kept for callers: Fig. G4 now writes in every resolved pair and no other.
 S2_ANNOTATE = 0.02
+#: Fig. G4 draws at most this many inputs, so that its cells stay wide enough to read at
+#: page width (three panels side by side).
+S2_MAX_INPUTS = 8
 #: Colour of a pair whose interval spans zero (not told apart from no interaction).
 S2_UNRESOLVED = "0.91"
 
 
 def _s2_text(v: float) -> str:
-    """``0.083`` -> ``.08``, ``-0.051`` -> ``−.05`` (cells a fifth of an inch wide)."""
-    text = f"{abs(v):.2f}"
-    text = text[1:] if text.startswith("0.") else text
+    """``0.083`` -> ``.08``, ``-0.051`` -> ``−.05``, ``0.004`` -> ``.004`` (cells a fifth
+    of an inch wide; a resolved value is never written as zero)."""
+    text = (f"{abs(v):.2f}" if abs(v) >= 0.01 else f"{abs(v):.3f}" if abs(v) >= 0.001
+            else "<0.001")
+    text = text.replace("0.", ".", 1) if text.lstrip("<").startswith("0.") else text
     return ("\u2212" if v < 0 else "") + text
 
 
@@ -315,7 +320,9 @@ def s2_heatmaps(matrices: dict[tuple[str, str], pd.DataFrame],
         ax.set_yticks(np.arange(m - 1) + 0.5,
                       [f"{input_label(p)}  {k + 2}" for k, p in enumerate(names[1:])],
                       rotation=0, fontsize=8)
-        ax.set_title(output_label(loc, d) + f"\n{int(sig.sum())} resolved", fontsize=9)
+        total = len(significant.get((loc, d), set()))
+        ax.set_title(output_label(loc, d) + f"\n{int(sig.sum())} of {total} resolved",
+                     fontsize=8.5)
         ax.set_xlabel("input number", fontsize=8.5)
         ax.grid(False)
     axes[0].text(0.98, 0.98, f"1: {input_label(names[0])}", transform=axes[0].transAxes,

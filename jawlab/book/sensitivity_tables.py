@@ -491,14 +491,29 @@ def significant_pairs(s2: pd.DataFrame) -> pd.DataFrame:
 
 
 def s2_inputs(indices: pd.DataFrame, significant: pd.DataFrame, k: int = 4,
-              outputs: Sequence[tuple[str, str]] = HEADLINE) -> list[str]:
+              outputs: Sequence[tuple[str, str]] = HEADLINE, limit: int | None = None
+              ) -> list[str]:
     """The inputs a second-order figure draws: the ``k`` largest-ST inputs of each of
     ``outputs`` and both inputs of every significant pair of those outputs (problem
-    order), so that every significant pair is on the figure."""
-    chosen = set(headline_inputs(indices, k, outputs))
-    for r in significant.itertuples(index=False):
-        if (r.location, r.direction) in set(outputs):
-            chosen.update((r.parameter_1, r.parameter_2))
+    order), so that every significant pair is on the figure.
+
+    ``limit``: at most this many inputs, for a figure that must stay legible: both inputs
+    of the significant pairs in order of |S2| (``significant`` comes largest first) while
+    they fit, then the largest-ST inputs; the pairs left out are in the page's CSV."""
+    pairs = [(r.parameter_1, r.parameter_2) for r in significant.itertuples(index=False)
+             if (r.location, r.direction) in set(outputs)]
+    top = headline_inputs(indices, k, outputs)
+    if limit is None:
+        chosen = set(top).union(*pairs) if pairs else set(top)
+    else:
+        chosen: set[str] = set()
+        for pair in pairs:
+            if len(chosen | set(pair)) <= limit:
+                chosen |= set(pair)
+        by_st = indices[indices.parameter.isin(top)].groupby("parameter").ST.max()
+        for p in by_st.sort_values(ascending=False, kind="stable").index:
+            if len(chosen) < limit:
+                chosen.add(p)
     return [p for p in dict.fromkeys(indices.parameter) if p in chosen]
 
 
