@@ -207,22 +207,38 @@ def test_fig_g4_caption_says_only_resolved_pairs_are_coloured():
     assert "Only those pairs are coloured" in cap and "grey" in cap, cap
 
 
+def _table_after(page: str, anchor: str) -> str:
+    """The HTML of the table a ``{glue:figure}`` named ``anchor`` holds."""
+    at = page.find(f'id="{anchor}"')
+    assert at > 0, anchor
+    start = page.rfind("<table", 0, at)
+    if start < page.rfind("</table>", 0, at):
+        start = page.find("<table", at)
+    return page[start:page.find("</table>", start)]
+
+
+def _min_width_px(table: str) -> float:
+    """The narrowest a browser can lay ``table`` out: per column, its longest unbreakable
+    word (cells break at plain spaces only) at about 7.5 px a character, plus the cell's
+    padding (about 24 px)."""
+    def words(cell: str) -> list[str]:
+        text = htmllib.unescape(re.sub(r"<[^>]+>", "", cell)).strip()
+        return text.split(" ") or [""]
+
+    rows = [re.findall(r"<t[hd][^>]*>(.*?)</t[hd]>", r, flags=re.S)
+            for r in re.findall(r"<tr[^>]*>(.*?)</tr>", table, flags=re.S)]
+    columns = zip(*[r for r in rows if r], strict=False)
+    return sum(max(len(w) for cell in col for w in words(cell)) * 7.5 + 24 for col in columns)
+
+
+#: The text column of a page at a 1300 px window (measured on a screenshot).
+TEXT_COLUMN_PX = 690
+
+
 @needs_html
 def test_table_a2_fits_the_page():
-    """Table A2 has few enough columns, with short enough headers, to fit the text column
-    (it was clipped at 1300 px: its "Ratio" column fell off the right)."""
-    page = _page_text("recruitment")
-    at = page.find('id="tbl-recruitment-tooth"')
-    assert at > 0
-    table = page[page.rfind("<table", 0, at) if page.rfind("<table", 0, at) > page.rfind(
-        "</table>", 0, at) else page.find("<table", at):]
-    table = table[:table.find("</table>")]
-    headers = [htmllib.unescape(re.sub(r"<[^>]+>", "", h)).strip()
-               for h in re.findall(r"<th[^>]*>(.*?)</th>", table, flags=re.S)]
-    assert "Ratio" in " ".join(headers) or any("ratio" in h.lower() for h in headers), headers
-    cells = [re.findall(r"<td[^>]*>(.*?)</td>", r, flags=re.S)
-             for r in re.findall(r"<tr>(.*?)</tr>", table, flags=re.S)]
-    widest = [max(len(htmllib.unescape(re.sub(r"<[^>]+>", "", c)).strip()) for c in col)
-              for col in zip(*[r for r in cells if r], strict=False)]
-    # Roughly 7 px per character at the table's font, plus padding, in the ~800 px column.
-    assert sum(max(w, 4) * 7 + 16 for w in widest) <= 820, (headers, widest)
+    """Table A2 fits the text column at 1300 px (it did not: its "Ratio" column was cut
+    off at the right)."""
+    table = _table_after(_page_text("recruitment"), "tbl-recruitment-tooth")
+    assert "Ratio" in table
+    assert _min_width_px(table) <= TEXT_COLUMN_PX, _min_width_px(table)

@@ -178,3 +178,45 @@ def oat_recruitment_figure(comparison: pd.DataFrame) -> Figure:
     fig.legend(handles, labels, loc="outside lower center", ncols=2, fontsize=8.5,
                frameon=False)
     return fig
+
+
+def _newtons(v: float) -> str:
+    """One decimal, no "-0.0" for a shear that rounds to nothing, "–" where out of reach."""
+    return "–" if v != v else f"{round(v, 1) + 0.0:.1f}"
+
+
+def levels_display(levels: pd.DataFrame, *, with_tooth: bool = False,
+                   with_reach: bool = False) -> pd.DataFrame:
+    """Recruitments (:func:`jawlab.experiments.optimize.occlusal_recruitment`) laid out to fit
+    the page: the bite force as its fraction and newtons in one column, the reading of the
+    bite and the effort in one, the two shear components in one; numbers stay numbers in the
+    load and ratio columns (the page's CSV keeps every column apart)."""
+    out = pd.DataFrame({
+        "force": [f"{100 * f:.0f} % ({t:.0f} N)" for f, t in
+                  zip(levels.fraction, levels.target_y_N, strict=True)],
+        "reading": [f"{BITE_SHORT[b]}, {CRITERION_SHORT[c]}" for b, c in
+                    zip(levels.bite, levels.criterion, strict=True)],
+        "objective": levels.objective.to_numpy(),
+        "shear": [f"{_newtons(x)}\u202f/\u202f{_newtons(z)}" if x == x else "–"
+                  for x, z in zip(levels.food_x_N, levels.food_z_N, strict=True)],
+        "tmj_left_load_N": levels.tmj_left_load_N.to_numpy(),
+        "tmj_right_load_N": levels.tmj_right_load_N.to_numpy(),
+        "working_over_balancing": levels.working_over_balancing.to_numpy(),
+    })
+    if with_tooth:
+        out.insert(0, "tooth", levels.tooth.to_numpy())
+    if with_reach:
+        out["reach_N"] = levels.reach_N.to_numpy()
+    return out
+
+
+#: Headers of :func:`levels_display` on the page.
+LEVELS_DISPLAY_LABELS = {"tooth": "Tooth", "force": "Bite force", "reading": "Bite, effort",
+                         "objective": "Effort value", "shear": "Shear x\u202f/\u202fz (N)",
+                         "tmj_left_load_N": "Working (N)", "tmj_right_load_N": "Balancing (N)",
+                         "working_over_balancing": "Ratio",
+                         "reach_N": "Largest straight bite (N)"}
+#: Their formats.
+LEVELS_DISPLAY_FORMATS = {"objective": "{:.3f}", "tmj_left_load_N": _newtons,
+                          "tmj_right_load_N": _newtons, "working_over_balancing": "{:.2f}",
+                          "reach_N": _newtons}
