@@ -166,8 +166,7 @@ def test_the_global_page_opens_with_its_own_words_and_cites_the_paper():
     opening = prose[:prose.find("Morris's screening")]
     assert "was out computational" not in opening and "was out of" not in opening
     assert "multifactorial" in opening
-    assert re.search(r'href="[^"]*references[^"]*#id\d*"|sellers', _page_text("global")[
-        :_page_text("global").find("Morris")], flags=re.I), "the paper cited in the opening"
+    assert "Sellers and Crompton, 2004" in opening, "the paper cited in the opening"
 
 
 @needs_html
