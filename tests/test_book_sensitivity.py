@@ -297,6 +297,45 @@ def test_significant_pairs_are_two_sided_and_all_drawn_and_outlined():
     plt.close(fig)
 
 
+def test_fig_g4_writes_in_only_the_resolved_pairs():
+    """Fig. G4 labels and colours the pairs whose interval excludes zero and no other: a
+    large estimate whose interval spans zero (noise) gets no label."""
+    names = ["temporalis_origin_x", "temporalis_origin_y", "masseter_origin_z"]
+    s2 = pd.DataFrame({"parameter_1": ["temporalis_origin_x", "temporalis_origin_x",
+                                       "temporalis_origin_y"],
+                       "parameter_2": ["temporalis_origin_y", "masseter_origin_z",
+                                       "masseter_origin_z"],
+                       "location": "tooth", "direction": "retraction",
+                       "S2": [0.05, -0.30, 0.004], "S2_conf": [0.01, 0.40, 0.001]})
+    sig = {(r.parameter_1, r.parameter_2) for r in sr.significant_pairs(s2).itertuples()}
+    assert sig == {("temporalis_origin_x", "temporalis_origin_y"),
+                   ("temporalis_origin_y", "masseter_origin_z")}
+    fig = splots.s2_heatmaps({("tooth", "retraction"): sr.s2_matrix(s2, "tooth", "retraction",
+                                                                   names)},
+                             {("tooth", "retraction"): sig})
+    import matplotlib.pyplot as plt
+
+    labels = sorted(t.get_text() for t in fig.axes[0].texts if t.get_text()
+                    and not t.get_text().startswith("1:"))
+    assert labels == [".004", ".05"]  # the −0.30 of pure noise is not written in
+    plt.close(fig)
+
+
+def test_fig_g4_keeps_to_its_input_limit():
+    p = [f.name for f in sr.all_factors(sr.paper_groups())][:12]
+    indices = pd.DataFrame({"parameter": p, "location": "tooth",
+                            "direction": "retraction", "ST": np.linspace(1, 0.1, 12),
+                            "S1": 0.0})
+    significant = pd.DataFrame({"parameter_1": [p[9], p[0]], "parameter_2": [p[11], p[5]],
+                                "location": "tooth", "direction": "retraction",
+                                "S2": [0.2, 0.1], "S2_conf": 0.01})
+    drawn = sr.s2_inputs(indices, significant, k=4, outputs=(("tooth", "retraction"),),
+                         limit=3)
+    assert drawn == [p[0], p[9], p[11]]  # the largest pair first, then the largest ST
+    assert len(sr.s2_inputs(indices, significant, k=4,
+                            outputs=(("tooth", "retraction"),))) == 7
+
+
 # ------------------------------------------------------------------ global: at every tooth
 TEETH = ["I1", "I2", "C1", "P3", "P4", "M1", "M2", "M3"]
 
