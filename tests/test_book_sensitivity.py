@@ -317,7 +317,7 @@ def test_fig_g4_writes_in_only_the_resolved_pairs():
 
     labels = sorted(t.get_text() for t in fig.axes[0].texts if t.get_text()
                     and not t.get_text().startswith("1:"))
-    assert labels == [".004", ".05"]  # the −0.30 of pure noise is not written in
+    assert labels == [".05", "~0"]  # the −0.30 of pure noise is not written in
     plt.close(fig)
 
 

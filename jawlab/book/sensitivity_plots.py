@@ -255,16 +255,19 @@ S2_ANNOTATE = 0.02
 #: Fig. G4 draws at most this many inputs, so that its cells stay wide enough to read at
 #: page width (three panels side by side).
 S2_MAX_INPUTS = 8
+#: A resolved S2 smaller than this in size is written "~0" in Fig. G4.
+S2_TINY = 0.005
 #: Colour of a pair whose interval spans zero (not told apart from no interaction).
 S2_UNRESOLVED = "0.91"
 
 
 def _s2_text(v: float) -> str:
-    """``0.083`` -> ``.08``, ``-0.051`` -> ``−.05``, ``0.004`` -> ``.004`` (cells a fifth
-    of an inch wide; a resolved value is never written as zero)."""
-    text = (f"{abs(v):.2f}" if abs(v) >= 0.01 else f"{abs(v):.3f}" if abs(v) >= 0.001
-            else "<0.001")
-    text = text.replace("0.", ".", 1) if text.lstrip("<").startswith("0.") else text
+    """``0.083`` -> ``.08``, ``-0.051`` -> ``−.05``, ``0.007`` -> ``.007``, below 0.005
+    ``~0`` (cells a fifth of an inch wide; a resolved value is never written as 0)."""
+    if abs(v) < S2_TINY:
+        return "~0"
+    text = f"{abs(v):.2f}" if abs(v) >= 0.01 else f"{abs(v):.3f}"
+    text = text[1:] if text.startswith("0.") else text
     return ("\u2212" if v < 0 else "") + text
 
 
@@ -309,7 +312,7 @@ def s2_heatmaps(matrices: dict[tuple[str, str], pd.DataFrame],
                     linewidths=0.4, linecolor="white")
         annot = np.where(sig, np.vectorize(_s2_text)(np.nan_to_num(values)), "")
         sns.heatmap(values, mask=upper | ~sig, ax=ax, cmap="vlag", vmin=-vmax, vmax=vmax,
-                    annot=annot, fmt="", annot_kws={"fontsize": 7.5}, linewidths=0.4,
+                    annot=annot, fmt="", annot_kws={"fontsize": 7}, linewidths=0.4,
                     linecolor="white", cbar=i == n - 1,
                     cbar_kws={"label": "S2, interval excluding zero", "shrink": 0.9})
         for r, c in zip(*np.nonzero(sig), strict=True):
