@@ -192,10 +192,11 @@ def levels_display(levels: pd.DataFrame, *, with_tooth: bool = False,
     bite and the effort in one, the two shear components in one; numbers stay numbers in the
     load and ratio columns (the page's CSV keeps every column apart)."""
     out = pd.DataFrame({
-        "force": [f"{100 * f:.0f} % ({t:.0f} N)" for f, t in
+        "force": [f"{100 * f:.0f}\u00a0% ({t:.0f}\u00a0N)" for f, t in
                   zip(levels.fraction, levels.target_y_N, strict=True)],
-        "reading": [f"{BITE_SHORT[b]}, {CRITERION_SHORT[c]}" for b, c in
-                    zip(levels.bite, levels.criterion, strict=True)],
+        # no line break inside "Σ a²" or "max a"
+        "reading": [f"{BITE_SHORT[b]}, {CRITERION_SHORT[c].replace(' ', chr(0xa0))}"
+                    for b, c in zip(levels.bite, levels.criterion, strict=True)],
         "objective": levels.objective.to_numpy(),
         "shear": [f"{_newtons(x)}\u202f/\u202f{_newtons(z)}" if x == x else "–"
                   for x, z in zip(levels.food_x_N, levels.food_z_N, strict=True)],
