@@ -26,8 +26,10 @@ def _bool(col: pd.Series) -> pd.Series:
 
 def _count_phrase_agrees(text: str) -> None:
     """A glued "N thing(s) verb" phrase agrees in number: no "1 cells pass"."""
-    assert not re.search(r"(?<![\d.,])1 \w+s\b (pass|have|stay|matter|gain)\b", text), text
-    assert not re.search(r"\b(?:[02-9]|\d\d+) \w+ (passes|has|stays|matters|gains)\b", text), text
+    assert not re.search(r"(?<![\d.,])1 \w+ (pass|have|stay|matter|gain|pull)\b", text), text
+    assert not re.search(r"\b(?:[02-9]|\d\d+) \w+ (passes|has|stays|matters|gains|pulls)\b",
+                         text), text
+    assert "other no " not in text and "other 0 " not in text, text
 
 
 # ------------------------------------------------------------------ sensitivity
@@ -206,6 +208,7 @@ def test_the_joint_readings_follow_the_levels(recruitment):
     assert g["n_pulled"] == n_pulled
     assert g["pulled_sentence"].startswith("In no recruitment") == (n_pulled == 0)
     _count_phrase_agrees(g["pulled_sentence"])
+    _count_phrase_agrees(g["weakest_sentence"])
     here = reached[reached.tooth == g["tooth"]]
     lo, hi = g["half_lo"] / 100, g["half_hi"] / 100
     inside = sum(grp.working_over_balancing.between(lo, hi).all()

@@ -832,8 +832,10 @@ def _recruitment_verdicts(out: dict[str, Any], *, pulls, rest, teeth, comparison
         "searches found nothing above the best on/off pattern at any tooth." if not n_gaps
         else f"{n_gaps:,d} of the {out['n_maxima']:,d} maxima "
         f"{sr.agrees(n_gaps, 'gains', 'gain')} {out['gap_shown']:.3f} N or more, at "
-        f"{out['gap_teeth']}; at the other {sr.counted(out['gap_none_teeth'], 'tooth', 'teeth')}"
-        " the searches found nothing above the best on/off pattern.")
+        + (f"every tooth ({out['gap_teeth']})." if not out["gap_none_teeth"] else
+           f"{out['gap_teeth']}; at the other "
+           f"{sr.counted(out['gap_none_teeth'], 'tooth', 'teeth')} the searches found "
+           "nothing above the best on/off pattern."))
     holds = out["gap_verdict"].startswith("holds")
     v["gap_reason"] = (
         f"(no maximum gains as much as {out['gain_limit_pct']:.0f} %): the jaw moves so little "
@@ -850,7 +852,8 @@ def _recruitment_verdicts(out: dict[str, Any], *, pulls, rest, teeth, comparison
         n_fwd, n_all = out["n_forward_weakest"], out["n_actuators"]
         pull_back = ("the only pull back is the jaw's own weight resting on the food"
                      if n_fwd == n_all else
-                     f"{sr.counted(n_all - n_fwd, 'muscle')} pull it back besides the jaw's "
+                     f"{sr.counted(n_all - n_fwd, 'muscle')} "
+                     f"{sr.agrees(n_all - n_fwd, 'pulls', 'pull')} it back besides the jaw's "
                      "own weight resting on the food")
         v["weakest_sentence"] = (
             f"at {out['weakest_tooth']}, where the straight bite is weakest "
