@@ -990,7 +990,7 @@ def teeth_numbers(*, paper, with_strength, reference, sobol_n, n_start, n_max, s
     out["teeth_all_strength_elsewhere"] = f"{other:d} of them" if other else "none"
     out["teeth_strength_verdict"] = (
         "true at every tooth" if lead_strength == len(teeth) and other == 0 else
-        "true only at some teeth")
+        "true at no tooth" if lead_strength == 0 else "true only at some teeth")
     # Does the ranking at the reference tooth carry along the row?
     moves_little = out["teeth_paper_rho_min"] >= RHO_SIMILAR
     out["teeth_rank_verdict"] = ("The ranking as a whole moves little" if moves_little
