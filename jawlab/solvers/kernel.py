@@ -483,11 +483,6 @@ def _linearise(geom, lin):
 _PIVOT_KEEP = 1e-3
 
 
-#: An unpivoted pivot is kept if negative and at least this fraction of its
-#: diagonal entry before elimination (see :func:`_lu6_fast`).
-_PIVOT_KEEP = 1e-3
-
-
 @njit(cache=True, fastmath=_FAST, _nrt=False)
 def _lu6_fast(a, perm):
     """:func:`_lu6` without pivoting, for a matrix close to negative definite as the
