@@ -557,24 +557,6 @@ def _lu_step(a, perm, g, dx):
 
 
 @njit(cache=True, fastmath=_FAST, _nrt=False)
-def _muscle_kinematics(geom, act, k, cx, cy, cz, rot):
-    """Lever arm, unit vector to the origin, force magnitude and stiffness of muscle k."""
-    b = _G_R0 + 3 * k
-    x0, y0, z0 = geom[b], geom[b + 1], geom[b + 2]
-    rx = rot[0] * x0 + rot[1] * y0 + rot[2] * z0
-    ry = rot[3] * x0 + rot[4] * y0 + rot[5] * z0
-    rz = rot[6] * x0 + rot[7] * y0 + rot[8] * z0
-    o = _G_ORIGIN + 3 * k
-    dx = geom[o] - (cx + rx)
-    dy = geom[o + 1] - (cy + ry)
-    dz = geom[o + 2] - (cz + rz)
-    inv_length = 1.0 / np.sqrt(dx * dx + dy * dy + dz * dz)
-    force = act[k] * geom[_G_FORCE + k]
-    return (rx, ry, rz, dx * inv_length, dy * inv_length, dz * inv_length, force,
-            force * inv_length)
-
-
-@njit(cache=True, fastmath=_FAST, _nrt=False)
 def _spring_kinematics(geom, k, tx, ty, tz, rot):
     """Lever arm and force of spring point ``k`` (a condyle or the bite point)."""
     b = _G_R0 + 3 * k
