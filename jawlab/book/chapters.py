@@ -271,18 +271,22 @@ TRAVERS2000_OPENING_MM = 11.9
 TRAVERS2000_SUBJECTS = 27
 
 
-def displacement_numbers(*, by_tooth, by_stiffness, tooth, tmj_stiffness, food_stiffness
-                         ) -> dict[str, Any]:
+def displacement_numbers(*, by_tooth, by_stiffness, tooth, tmj_stiffness, food_stiffness,
+                         paper_stiffnesses: bool = True) -> dict[str, Any]:
     """Every number the peaks chapter's "How far the jaw moves" section cites, by glue name.
 
     ``by_tooth`` and ``by_stiffness`` are the frames of
     :class:`jawlab.experiments.displacement.DisplacementSummary` (mm and degrees);
-    ``tmj_stiffness`` and ``food_stiffness`` (N/m) the model's own.
+    ``tmj_stiffness`` and ``food_stiffness`` (N/m) the model's own;
+    ``paper_stiffnesses``: whether both are the paper's.
     """
     import numpy as np
 
     out: dict[str, Any] = {"disp_tooth": tooth, "disp_k_tmj": tmj_stiffness,
                            "disp_k_food": food_stiffness}
+    out["disp_scope"] = scope_words(paper_stiffnesses)
+    word = stiffer_word(food_stiffness, tmj_stiffness)
+    out["disp_food_vs_joint"] = f"{word} {'as' if word == 'as stiff' else 'than'} a joint's"
     peak = by_tooth[by_tooth.statistic == "peak"].set_index("tooth")
     every = by_tooth[by_tooth.statistic == "all_muscles"].set_index("tooth")
     condyles = ["condyle_left_mm", "condyle_right_mm"]
@@ -333,6 +337,21 @@ def displacement_numbers(*, by_tooth, by_stiffness, tooth, tmj_stiffness, food_s
     out["vivo_subjects"] = TRAVERS2000_SUBJECTS
     out["disp_soft_over_vivo"] = out["disp_cond_soft"] / TRAVERS2000_OPENING_MM
     out["disp_up_pct"] = 100 * out["disp_up_peak"] / TRAVERS2000_OPENING_MM
+
+    # Verdicts on the numbers above.
+    slope = out["disp_slope"]
+    out["disp_slope_words"] = ("almost as the inverse of" if abs(slope - 1) <= 0.15 else
+                               "more slowly than the inverse of" if slope < 1 else
+                               "faster than the inverse of")
+    disp_span = np.log(out["disp_cond_soft"] / out["disp_cond_stiff"])
+    force_span = abs(np.log(out["disp_force_stiff"] / out["disp_force_soft"]))
+    out["disp_force_cmp"] = ("much less than" if force_span < 0.25 * abs(disp_span) else
+                             "less than" if force_span < abs(disp_span) else "as much as")
+    out["disp_food_cond_words"] = (
+        "and the condyles hardly at all" if out["disp_cond_food_range"]
+        < 0.1 * out["disp_cond_peak"] else "and the condyles too")
+    out["disp_mostly"] = ("mostly upward" if out["disp_up_peak"] >= out["disp_forward_peak"]
+                          else "more forward than upward")
     return out
 
 
@@ -378,6 +397,282 @@ def kernel_validation_numbers(*, agreement, n_sets, seed, n_inputs, tolerance, s
         out[f"kv_{ref}_verdict"] = (
             "no case exceeds it" if out[f"kv_{ref}_above"] == 0 else
             f"{out[f'kv_{ref}_above']:,} of the {len(rows):,} cases exceed it")
+        out[f"kv_{ref}_worst_N"] = float(worst.max_abs_diff_N)
+    out["kv_same_sentence"] = (
+        "Over these parameter sets the kernel and MuJoCo static find the same equilibria."
+        if out.get("kv_static_above", 1) == 0 else
+        "Over these parameter sets the kernel and MuJoCo static do not always agree within "
+        "that tolerance.")
+    closer = out.get("kv_static_worst_N", np.inf) * 10 < out.get("kv_dynamic_worst_N", 0.0)
+    out["kv_closer_clause"] = ("Since the kernel and MuJoCo static agree so much more closely, "
+                               "this is in effect" if closer else
+                               "The kernel and MuJoCo static agree hardly more closely, so "
+                               "this is at least partly")
+    return out
+
+
+# ---------------------------------------------------------------- the reproduction pages
+# The words below are verdicts on the numbers beside them: each is chosen here from those
+# numbers, so that a rerun with other parameters cannot keep the default build's words.
+
+def paper_parameters(params) -> bool:
+    """Whether ``params`` are the paper's (jawlab's defaults), to the last digit."""
+    from jawlab.model.params import default_params
+
+    return params.canonical_json() == default_params().canonical_json()
+
+
+def scope_words(is_paper: bool) -> str:
+    """Whose parameters a sentence speaks of: ``the paper's`` or ``this build's``."""
+    return "the paper's" if is_paper else "this build's"
+
+
+def stiffer_word(k: float, than: float) -> str:
+    """``stiffer``, ``softer`` or ``as stiff`` (``k`` against ``than``, N/m)."""
+    if np.isclose(k, than, rtol=1e-9):
+        return "as stiff"
+    return "stiffer" if k > than else "softer"
+
+
+def _count_verb(n: int, singular: str, plural: str) -> str:
+    return singular if n == 1 else plural
+
+
+def model_numbers(*, params, muscles, landmarks, paper_landmarks,
+                  mechanics, paper_mechanics, strength) -> dict[str, Any]:
+    """The model page's phrases that compare this build's inputs with the paper's.
+
+    ``params``: this build's parameters; ``muscles``, ``landmarks``, ``mechanics``: the
+    page's Tables M1-M3 (:mod:`jawlab.book.tables`) and ``paper_*`` the same tables with
+    the paper's parameters; ``strength``: :func:`jawlab.book.tables.intrinsic_strength_check`
+    of this build.
+    """
+
+
+    out: dict[str, Any] = {}
+    differ = muscles[~np.isclose(muscles.max_force_N, muscles.published_max_force_N)]
+    out["n_forces_differ"] = len(differ)
+    if differ.empty:
+        out["forces_clause"] = ("The forces of the paper's Table 1 are what the model uses, here "
+                                "and in the paper")
+    else:
+        out["forces_clause"] = (
+            "This build's forces differ from the paper's Table 1 for the "
+            + sr.and_list([m.lower() for m in differ.muscle])
+            + " (Table M1); the paper's model used the forces of its Table 1")
+    # What the paper's own Table 1 implies, whatever this build's forces are.
+    implied_paper = float((muscles.published_max_force_N / muscles.published_pcsa_cm2).mean())
+    out["strength_ratio_paper"] = strength["quoted_N_per_cm2"] / implied_paper
+    out["food_vs_tmj"] = stiffer_word(params.food_stiffness, params.tmj_stiffness)
+    xyz = ["x_cm", "y_cm", "z_cm"]
+    moved = int((~np.isclose(landmarks[xyz].to_numpy(float),
+                             paper_landmarks[xyz].to_numpy(float))).sum())
+    out["n_landmark_coords_differ"] = moved
+    out["landmarks_clause"] = ("the paper's Table 2" if not moved else
+                               f"the paper's Table 2 with {moved} "
+                               f"{_count_verb(moved, 'coordinate', 'coordinates')} changed "
+                               "in this build")
+    changed = mechanics[~np.isclose(mechanics.value.astype(float),
+                                    paper_mechanics.value.astype(float))]
+    out["n_mechanics_differ"] = len(changed)
+    out["mechanics_clause"] = (
+        "the paper's values, which it gives in its Methods" if changed.empty else
+        f"this build's values: {len(changed)} of them differ from the paper's "
+        f"({', '.join(p.lower() for p in changed.parameter)}), which it gives in its Methods")
+    out["params_scope"] = scope_words(paper_parameters(params))
+    return out
+
+
+def peaks_numbers(*, peaks, wide, teeth, tooth, m1_paper_parameters, is_paper
+                  ) -> dict[str, Any]:
+    """The peaks page's numbers and verdicts on Figs 2-4 (and the intro's), by glue name.
+
+    ``peaks``: :func:`jawlab.solvers.peaks.peak_table` of this build at every tooth;
+    ``wide``: its :func:`~jawlab.paper.readings.peak_pivot` per location;
+    ``m1_paper_parameters``: the peak occlusal force at M1 with the paper's parameters (N),
+    computed (the same number as this build's when ``is_paper``).
+    """
+    from jawlab.book import tables as report
+    from jawlab.paper.scorecard import ALMOST_ALL, HALF_BAND
+
+    out: dict[str, Any] = {}
+    tooth_wide = wide["tooth"]
+    ratio = report.occlusal_to_shear(peaks).set_index("tooth")["occlusion_over_max_shear"]
+    n_dominant = int((ratio > 1).sum())
+    out["n_occlusal_dominant"] = n_dominant
+    out["occl_dominance"] = (
+        "Occlusal force dominates at every tooth" if n_dominant == len(teeth) else
+        f"Occlusal force exceeds every shearing force at {n_dominant} of the {len(teeth)} teeth")
+    occl = tooth_wide["occlusion"].to_numpy(float)
+    steps = np.diff(occl)
+    out["occl_trend"] = ("rises steadily" if (steps > 0).all() else
+                         "rises overall" if occl[-1] > occl[0] else
+                         "falls steadily" if (steps < 0).all() else "falls overall")
+    n_bal, n_tmj = report.balancing_larger(peaks)
+    out["balancing_share_pct"] = 100.0 * n_bal / n_tmj
+    holds = n_bal >= ALMOST_ALL * n_tmj
+    out["balancing_verdict"] = (
+        f"{'at least' if holds else 'short of'} the {100 * ALMOST_ALL:.0f} % that the "
+        "scorecard reads as \u201calmost all\u201d, so the paper's statement "
+        f"{'holds' if holds else 'does not hold'} here")
+    wb_m1 = report.working_over_balancing(peaks, "M1", "occlusion")
+    lo, hi = HALF_BAND
+    out["wb_ratio_m1"] = wb_m1
+    out["wb_verdict"] = (f"{'within' if lo <= wb_m1 <= hi else 'outside'} the {lo:g}\u2013{hi:g} "
+                         "that the scorecard reads as roughly one half")
+    m1 = report.peak_value(peaks, "M1", "tooth", "occlusion")
+    out["m1_occlusion_paper"] = float(m1_paper_parameters)
+    out["m1_intro"] = (f"{m1_paper_parameters:.1f} N" if is_paper else
+                       f"{m1_paper_parameters:.1f} N (with this rerun's parameters, {m1:.1f} N)")
+    out["params_scope"] = scope_words(is_paper)
+    return out
+
+
+def contributions_numbers(*, models, table, checks) -> dict[str, Any]:
+    """The contributions page's verdicts: how additive the muscles' effects are, how small
+    the standard errors, and the grammar of the statement count, by glue name."""
+    out: dict[str, Any] = {}
+    r2 = float(models.r_squared.min())
+    out["additive_sentence"] = (
+        "The muscles' effects are thus very nearly additive: what one muscle adds hardly "
+        "depends on which others are on, even though the jaw moves." if r2 >= 0.99 else
+        "The muscles' effects are thus nearly additive: what one muscle adds depends a "
+        "little on which others are on." if r2 >= 0.95 else
+        "The muscles' effects are only roughly additive: what one muscle adds depends on "
+        "which others are on.")
+    tooth_bars = table[(table.location == "tooth")]
+    largest = float(tooth_bars.contribution_N.abs().max())
+    se = float(table.contribution_se_N.max())
+    small = se < 0.01 * largest
+    out["se_words"] = "correspondingly small, at most" if small else "at most"
+    out["whisker_words"] = ("are too short to see at this scale" if small else
+                            "are drawn on each bar")
+    out["se_share_pct"] = 100.0 * se / largest
+    n_hold = int(checks["holds"].sum())
+    out["hold_verb"] = _count_verb(n_hold, "holds", "hold")
+    return out
+
+
+def validation_numbers(*, largest_force, max_diff, is_paper, comparison, summary
+                       ) -> dict[str, Any]:
+    """The validation page's verdicts on the solver comparison and the first-molar force.
+
+    ``largest_force``: the largest force magnitude over all cases (N); ``max_diff``: the
+    largest solver difference (N); ``comparison``: :func:`jawlab.book.tables.m1_occlusal_comparison`.
+    """
+    from jawlab.book import tables as report
+
+    out: dict[str, Any] = {}
+    # The tables show forces to 0.1 N: a difference under half of that cannot show.
+    out["diff_visibility"] = (
+        "far below anything a figure or table could show" if max_diff < 0.005 else
+        "below what the tables show (0.1 N)" if max_diff < 0.05 else
+        "large enough to show in the tables")
+    out["params_at"] = "at the paper's parameters" if is_paper else "with this build's parameters"
+    m1 = report.summarise_m1(comparison)
+    ours = m1["ratio_experiment"] * m1["experiment"]
+
+    def side(value: float, lo: float, hi: float) -> str:
+        return "above" if value > hi else "below" if value < lo else "within the range of"
+
+    ours_exp, ours_oth = (side(ours, m1["experiment"], m1["experiment"]),
+                          side(ours, m1["others_min"], m1["others_max"]))
+    paper_exp, paper_oth = (side(m1["paper"], m1["experiment"], m1["experiment"]),
+                            side(m1["paper"], m1["others_min"], m1["others_max"]))
+    out["m1_like"] = ("Like" if (ours_exp, ours_oth) == (paper_exp, paper_oth) else "Unlike")
+    out["m1_exp_side"] = ours_exp
+    out["m1_others_side"] = ours_oth
+    out["largest_force_tooth"] = str(summary.loc[summary.largest_force_N.idxmax(), "tooth"])
+    return out
+
+
+def discussion_numbers(*, ours, printed, rows, demo, demo_paper, robust, peaks, is_paper
+                       ) -> dict[str, Any]:
+    """The discussion page's numbers and verdicts, by glue name.
+
+    ``ours``/``printed``: our Table 4 and the paper's; ``rows``:
+    :func:`jawlab.paper.scorecard.stiffness_rows`; ``demo``: :func:`~jawlab.experiments.
+    stiffness.stiffness_demo` of this build and ``demo_paper`` the same with the paper's
+    parameters (the same frame when ``is_paper``); ``robust``:
+    :func:`~jawlab.paper.scorecard.robustness`; ``peaks``: this build's sweep.
+    """
+    from jawlab.book import tables as report
+    from jawlab.experiments import stiffness as stiff
+    import pandas as pd
+
+    from jawlab.model.names import in_sentence, parameter_label
+    from jawlab.paper import scorecard as rr
+    from jawlab.paper.compare import FLAG_PERCENT, compare_table4
+
+    out: dict[str, Any] = {}
+    order = rr.reliability_order(ours)
+    ordered = order["vertical"] < order["lateral"] < order["antero-posterior"]
+    out["order_verdict"] = "bear that ordering out" if ordered else "do not bear that ordering out"
+    t4 = ours[(ours.location == "tooth") & ours.direction.isin(["protrusion", "retraction"])
+              & (ours.parameter != "best_estimate")]
+    top = t4.groupby("parameter").percent.max().sort_values(ascending=False).head(3)
+    out["ap_inputs"] = sr.and_list([in_sentence(parameter_label(p)) for p in top.index])
+    m = compare_table4(ours, printed)
+    food = m[m.parameter == "food_stiffness"]
+    out["food_flags_ours"] = int((food.percent > FLAG_PERCENT).sum())
+    out["food_flags_printed"] = int((food.published_percent > FLAG_PERCENT).sum())
+    # Table D3 (the two stiffness rows): the paper's measure, range over the best estimate.
+    for name, key in (("food_stiffness", "food"), ("tmj_stiffness", "tmj")):
+        r = rows[rows.parameter == name]
+        out[f"{key}_pct_tooth"] = float(r[r.location == "tooth"].percent.max())
+        out[f"{key}_pct_joint"] = float(r[r.location != "tooth"].percent.max())
+    a, b = out["food_pct_tooth"], out["tmj_pct_tooth"]
+    out["food_vs_tmj_words"] = ("about as much as" if 2 / 3 <= a / b <= 3 / 2 else
+                                "more than" if a > b else "less than")
+    # Table D2's measure: the largest change of any peak from its best estimate.
+    joints = ("tmj_left", "tmj_right")
+    for case in ("food", "tmj"):
+        out[f"{case}_tooth_change"] = stiff.largest_change(demo, case, "tooth")
+        out[f"{case}_tmj_change"] = stiff.largest_change(demo, case, joints)
+    factors = sorted(set(demo.factor))
+    hi_t = stiff.largest_change(demo, "both", "tooth", factors[-1])
+    lo_t = stiff.largest_change(demo, "both", "tooth", factors[0])
+    hi_j = stiff.largest_change(demo, "both", joints, factors[-1])
+    lo_j = stiff.largest_change(demo, "both", joints, factors[0])
+    out["second_order_words"] = (
+        "the second-order effect, larger when the springs are softer and the mandible "
+        "rotates further" if lo_t > hi_t and lo_j > hi_j else "the second-order effect")
+    out["joints_feel"] = ("The joint forces feel it more than the bite forces." if lo_j > lo_t
+                          else "The bite forces feel it more than the joint forces.")
+    ratio = stiff.ratio_difference(demo)
+    alone = min(out["food_tooth_change"], out["tmj_tooth_change"])
+    out["ratio_words"] = ("nearly the same peaks as" if ratio["tooth"] <= 0.1 * alone
+                          else "peaks that differ from those of")
+    # The TMJ-stiffness row with the paper's parameters: the demonstration's TMJ case runs
+    # over the paper's levels of that input, so its range is the row (computed, in a rerun,
+    # with the paper's parameters).
+    tmj_case = demo_paper[demo_paper.case == "tmj"]
+    g = tmj_case.groupby(["location", "direction"]).force_N
+    span = pd.DataFrame({"min_N": g.min(), "max_N": g.max()}).reset_index()
+    pub = printed[printed.parameter == "tmj_stiffness"][["location", "direction", "min_N",
+                                                         "max_N"]]
+    both = span.merge(pub, on=["location", "direction"], suffixes=("", "_paper"))
+    worst = float(np.maximum((both.min_N - both.min_N_paper).abs(),
+                             (both.max_N - both.max_N_paper).abs()).max())
+    out["tmj_row_worst_paper"] = worst
+    build_worst = float(rows[rows.parameter == "tmj_stiffness"].worst_abs_diff_N.max())
+    out["tmj_row_sentence"] = (
+        f"With the paper's parameters this edition reproduces the paper's TMJ-stiffness row "
+        f"to within {worst:.0f} N in every cell, with the food spring at the paper's "
+        "best-estimate stiffness" + ("." if is_paper else
+                                     f" (with this build's, to within {build_worst:.0f} N)."))
+    # The working side's share at M1 against Smith's range, and Hylander's observation.
+    wb = report.working_over_balancing(peaks, "M1", "occlusion")
+    lo, hi = rr.SMITH_RATIO
+    out["wb_m1"] = wb
+    out["smith_words"] = ("lies below" if wb < lo else "lies above" if wb > hi else "lies within")
+    out["hylander_words"] = ("the balancing side carrying more than the working side agrees"
+                             if wb < 1 else
+                             "the working side carrying at least as much as the balancing side "
+                             "does not agree")
+    out["food_heading"] = ("Food stiffness matters" if out["food_pct_tooth"] >= 2 / 3 *
+                           out["tmj_pct_tooth"] else "Food stiffness matters less")
+    out["params_scope"] = scope_words(is_paper)
     return out
 
 

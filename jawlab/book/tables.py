@@ -159,6 +159,19 @@ def peaks_at(peaks: pd.DataFrame, tooth: str) -> pd.DataFrame:
     ], axis=1)
 
 
+def peaks_tidy(peaks: pd.DataFrame, location: str, teeth: Sequence[str]) -> pd.DataFrame:
+    """The peaks at one ``location`` as a download: one row per tooth and direction
+    (``tooth, location, direction, peak_N``), teeth front to back, directions as the
+    tables order them; the page shows the same numbers as :func:`peak_pivot`."""
+    sub = peaks[peaks["location"] == location]
+    order = {t: i for i, t in enumerate(teeth)}
+    rank = {d: i for i, d in enumerate(DIRECTION_ORDER)}
+    sub = sub.assign(_t=sub["tooth"].map(order), _d=sub["direction"].map(rank))
+    sub = sub.sort_values(["_t", "_d"])
+    return (sub[["tooth", "location", "direction", "force_N"]]
+            .rename(columns={"force_N": "peak_N"}).reset_index(drop=True))
+
+
 def occlusal_to_shear(peaks: pd.DataFrame) -> pd.DataFrame:
     """Per tooth: peak occlusal force over the largest and the mean peak shearing force."""
     tooth = peaks[peaks["location"] == "tooth"].pivot(
@@ -220,8 +233,31 @@ def largest_force(equilibria: Sequence) -> float:
                      for eq in equilibria for loc in ("tooth", "tmj_left", "tmj_right")))
 
 
-def difference_summary(diffs: pd.DataFrame, teeth: Sequence[str]) -> pd.DataFrame:
-    """Per tooth: median, 95th percentile and maximum of the per-case difference (N)."""
+def contributions_tidy(wide: pd.DataFrame) -> pd.DataFrame:
+    """:func:`jawlab.paper.scorecard.contribution_wide` as a download: one row per location,
+    muscle and direction (``location, muscle, direction, contribution_N``), in the page's
+    row order."""
+    directions = [d for d in DIRECTION_ORDER if d in wide.columns]
+    long = wide.reset_index(drop=True).reset_index(names="_row").melt(
+        id_vars=["_row", "location", "muscle"], value_vars=directions, var_name="direction",
+        value_name="contribution_N")
+    rank = {d: i for i, d in enumerate(directions)}
+    long = long.assign(_d=long["direction"].map(rank)).sort_values(["_row", "_d"])
+    return long[["location", "muscle", "direction", "contribution_N"]].reset_index(drop=True)
+
+
+def largest_force_by_tooth(equilibria: Sequence) -> pd.Series:
+    """Per tooth (the food's): the largest force magnitude (N, the length of the force
+    vector, not one of its components) at the tooth or either TMJ over the cases."""
+    return pd.Series({eq.tooth: float(max(np.linalg.norm(eq.force(loc), axis=1).max()
+                                          for loc in ("tooth", "tmj_left", "tmj_right")))
+                      for eq in equilibria}, name="largest_force_N")
+
+
+def difference_summary(diffs: pd.DataFrame, teeth: Sequence[str],
+                       largest: pd.Series | None = None) -> pd.DataFrame:
+    """Per tooth: median, 95th percentile and maximum of the per-case difference (N), and
+    (given ``largest``, :func:`largest_force_by_tooth`) the largest force for scale."""
     g = diffs.groupby("tooth")["max_abs_diff_N"]
     out = pd.DataFrame({
         "cases": g.size(),
@@ -229,6 +265,9 @@ def difference_summary(diffs: pd.DataFrame, teeth: Sequence[str]) -> pd.DataFram
         "p95_N": g.quantile(0.95),
         "max_N": g.max(),
     })
+    if largest is not None:
+        out["largest_force_N"] = largest.reindex(out.index)
+    out.index.name = "tooth"
     return out.reindex([t for t in teeth if t in out.index]).reset_index()
 
 
