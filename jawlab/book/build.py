@@ -366,6 +366,10 @@ def _stage_repository(root: Path, staging: Path) -> None:
     url = repository_url(root)
     if not url:
         return
+    from jawlab.book.citation import with_repository  # the archived citation names it too
+
+    cff = staging / "CITATION.cff"
+    cff.write_text(with_repository(cff.read_text("utf-8"), url), "utf-8")
     config = yaml.safe_load((staging / "_config.yml").read_text("utf-8"))
     config.setdefault("html", {})["use_repository_button"] = True
     theme = config.setdefault("sphinx", {}).setdefault("config", {}).setdefault(

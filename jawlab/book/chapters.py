@@ -586,6 +586,11 @@ def validation_numbers(*, largest_force, max_diff, is_paper, comparison, summary
     return out
 
 
+#: The food's stiffness "matters" (the intro's heading) when its one-at-a-time row moves a
+#: peak at the tooth by at least this percentage of the best estimate.
+FOOD_MATTERS_PCT = 5.0
+
+
 def discussion_numbers(*, ours, printed, rows, demo, demo_paper, robust, peaks, is_paper
                        ) -> dict[str, Any]:
     """The discussion page's numbers and verdicts, by glue name.
@@ -670,8 +675,9 @@ def discussion_numbers(*, ours, printed, rows, demo, demo_paper, robust, peaks, 
                              if wb < 1 else
                              "the working side carrying at least as much as the balancing side "
                              "does not agree")
-    out["food_heading"] = ("Food stiffness matters" if out["food_pct_tooth"] >= 2 / 3 *
-                           out["tmj_pct_tooth"] else "Food stiffness matters less")
+    # The paper found no effect at all: "matters" once the row moves a peak by FOOD_MATTERS_PCT.
+    out["food_heading"] = ("Food stiffness matters" if out["food_pct_tooth"] >= FOOD_MATTERS_PCT
+                           else "Food stiffness matters little")
     out["params_scope"] = scope_words(is_paper)
     return out
 

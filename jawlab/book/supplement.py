@@ -102,7 +102,9 @@ def members(root: Path, executed: Path, provenance: Path) -> dict[str, bytes]:
         if path.is_file():
             out[f"model/{path.name}"] = path.read_bytes()
     out["provenance.json"] = provenance.read_bytes()
-    out["CITATION.cff"] = (root / "CITATION.cff").read_bytes()
+    # The staged copy: with the project's address in it once there is one (build).
+    cff = executed / "CITATION.cff"
+    out["CITATION.cff"] = (cff if cff.is_file() else root / "CITATION.cff").read_bytes()
     return out
 
 
