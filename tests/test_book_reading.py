@@ -140,3 +140,78 @@ def test_the_global_page_shows_the_analysis_at_every_tooth():
     assert len(rows) == 1 + 2 * 8, "a header and a row per tooth for each input set"
     for csv in ("global-teeth.csv", "global-teeth-indices.csv"):
         assert re.search(rf'href="[^"]*{re.escape(csv)}"', section), csv
+
+
+# ---------------------------------------------------------------- the reproduction pages
+# (issue 17, item 6): what a reader found wrong on the model, validation and discussion
+# pages, checked where it showed.
+def _table_after(text: str, anchor: str) -> list[list[str]]:
+    """The cells of the first table after ``id="anchor"``, row by row (header first)."""
+    at = text.find(f'id="{anchor}"')
+    assert at >= 0, anchor
+    start = text.find("<table", at)  # a glued table sits inside its figure, after the id
+    table = text[start:text.find("</table>", start)]
+    rows = re.findall(r"<tr[^>]*>(.*?)</tr>", table, flags=re.S)
+    return [[" ".join(htmllib.unescape(re.sub(r"<[^>]+>", "", c)).split())
+             for c in re.findall(r"<t[dh][^>]*>(.*?)</t[dh]>", r, flags=re.S)] for r in rows]
+
+
+def _number(cell: str) -> float:
+    return float(cell.replace(",", "").replace("\u2212", "-"))
+
+
+@needs_html
+def test_the_model_page_shows_no_raw_output():
+    text = (HTML / "notebooks" / "model.html").read_text("utf-8")
+    assert "PosixPath" not in text
+    assert "[PosixPath" not in _prose(HTML / "notebooks" / "model.html")
+
+
+@needs_html
+def test_the_validation_pages_largest_force_is_in_its_table():
+    path = HTML / "notebooks" / "validation.html"
+    rows = _table_after(path.read_text("utf-8"), "tbl-solver-diff")
+    header, body = rows[0], rows[1:]
+    assert header[-1] == "Largest force (N)", header
+    largest = max(_number(r[-1]) for r in body)
+    m = re.search(r"the largest force in any case, the magnitude of the force at the tooth or "
+                  r"a joint \(Table V1's last column\), is ([\d,.]+) N", _prose(path))
+    assert m, "the sentence naming the largest force"
+    assert _number(m.group(1)) == largest
+
+
+@needs_html
+def test_the_discussion_says_the_measure_its_table_shows():
+    path = HTML / "notebooks" / "discussion.html"
+    rows = _table_after(path.read_text("utf-8"), "tbl-discussion-effects")
+    header, body = rows[0], rows[1:]
+    col = header.index("Tooth (N)")
+    case = header.index("Scaled")
+    by_case: dict[str, float] = {}
+    for r in body:
+        by_case[r[case]] = max(by_case.get(r[case], 0.0), _number(r[col]))
+    m = re.search(r"changes the tooth's peaks from their best estimates by up to ([\d.]+) N "
+                  r"\(food\) and ([\d.]+) N \(joints\), the largest entries of Table D2's tooth "
+                  r"column", _prose(path))
+    assert m, "the sentence citing Table D2"
+    food = next(v for k, v in by_case.items() if k.lower().startswith("food"))
+    joints = next(v for k, v in by_case.items() if k.lower().startswith("tmj"))
+    assert (float(m.group(1)), float(m.group(2))) == (food, joints)
+    assert "up to 239 N (food)" not in _prose(path)
+
+
+@needs_html
+def test_the_reproduction_pages_downloads_are_tidy():
+    tables = HTML.parent / "executed" / "notebooks" / "tables"
+    if not tables.is_dir():
+        pytest.skip("no executed tables")
+    import pandas as pd
+
+    for name, columns in (("peaks-tooth.csv", ["tooth", "location", "direction", "peak_N"]),
+                          ("peaks-tmj-left.csv", ["tooth", "location", "direction", "peak_N"]),
+                          ("peaks-tmj-right.csv", ["tooth", "location", "direction", "peak_N"]),
+                          ("contributions-all-directions.csv",
+                           ["location", "muscle", "direction", "contribution_N"])):
+        frame = pd.read_csv(tables / name)
+        assert list(frame.columns) == columns, name
+        assert not frame.duplicated(columns[:-1]).any(), name

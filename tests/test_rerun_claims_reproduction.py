@@ -1,0 +1,361 @@
+"""A rerun tells the truth on the reproduction pages (issue 17, item 3): under contrasting
+parameters, every glued claim of the model, peaks, contributions, validation and
+discussion pages agrees with the page's own tables, every verdict word with the numbers it
+summarises, and the words that say whose parameters a number has say it.
+
+The reruns (``rerun_pages.rerun_page``) execute each notebook under each contrast of
+``rerun_pages.CONTRASTS``; they are slow, so every test that needs one is marked ``slow``.
+The first tests need no rerun: they read the committed pages for the stale phrases this
+issue removed.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+NOTEBOOKS = ROOT / "notebooks"
+PAGES = ("model", "peaks", "contributions", "validation", "discussion")
+
+
+def _markdown(page: str) -> str:
+    nb = json.loads((NOTEBOOKS / f"{page}.ipynb").read_text("utf-8"))
+    return "\n".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "markdown")
+
+
+def _code(page: str) -> str:
+    nb = json.loads((NOTEBOOKS / f"{page}.ipynb").read_text("utf-8"))
+    return "\n".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code")
+
+
+# ---------------------------------------------------------------- without a rerun
+#: Verdicts and scopes that were typed into the pages and held only for the paper's
+#: parameters; each is now glued (chapters.*_numbers).
+STALE = {
+    "model": ["the food spring is stiffer", "The forces of the paper's Table 1 are what the",
+              "(the paper gives them in\nits Methods)"],
+    "peaks": ["Occlusal force dominates at every tooth", "It rises from",
+              "and the paper's stiffnesses", "stiffer than a joint's", "almost as the inverse",
+              "hardly at all", "the other at the paper's value", "point mostly upward",
+              "At the paper's best estimate"],
+    "contributions": ["very\nnearly additive", "correspondingly small", "too short to see"],
+    "validation": ["far below anything", "Like the paper's model, jawlab's value lies above",
+                   "find the same equilibria", "at the paper's parameters",
+                   "the forces themselves reach"],
+    "discussion": ["bear that ordering out", "the difference is the food-stiffness row",
+                   "about as much as the TMJ stiffness", "larger when the springs are softer",
+                   "The joint forces feel it more", "nearly the same\npeaks",
+                   "This edition reproduces the paper's TMJ-stiffness row",
+                   "lies below the range", "(food) and\n{glue:text}`tmj_tooth:.0f` N (joints)"],
+}
+
+
+@pytest.mark.parametrize("page", PAGES)
+def test_no_typed_verdict_is_left_on_the_page(page):
+    text = _markdown(page)
+    left = [phrase for phrase in STALE[page] if phrase in text]
+    assert not left, left
+
+
+@pytest.mark.parametrize("page", PAGES)
+def test_every_glue_the_page_names_is_glued_by_its_code(page):
+    names = set(re.findall(r"\{glue(?::text|:figure)?\}`([A-Za-z0-9_]+)", _markdown(page)))
+    names |= set(re.findall(r"```\{glue:figure\} ([A-Za-z0-9_]+)", _markdown(page)))
+    source = _code(page) + (ROOT / "jawlab" / "book" / "chapters.py").read_text("utf-8")
+    literal = set(re.findall(r'"([A-Za-z0-9_]+)"', source))
+    # names made by f-strings: f"sel_{direction}", f"kv_{ref}_max"
+    patterns = [re.compile("^" + re.sub(r"\\\{[^}]*\\\}", r"\\w+", re.escape(f)) + "$")
+                for f in re.findall(r'f"([A-Za-z0-9_{}]+)"', source) if "{" in f]
+    missing = [n for n in sorted(names)
+               if n not in literal and not any(p.match(n) for p in patterns)]
+    assert not missing, missing
+
+
+def test_the_model_page_prints_nothing_but_its_glue():
+    code = _code("model")
+    assert re.search(r"^\w+ = write_model_files\(", code, flags=re.M), \
+        "write_model_files' list of paths must not be the cell's shown value"
+
+
+def test_the_intro_scopes_the_first_molar_to_the_papers_parameters():
+    intro = (ROOT / "book" / "intro.md").read_text("utf-8")
+    m = re.search(r"With the paper's parameters, jawlab's peak\s+occlusal force at the first "
+                  r"molar is\s+\{glue:text\}`/notebooks/peaks\.ipynb::(\w+)`", intro)
+    assert m and m.group(1) == "m1_intro", "the paper's-parameters value, computed as such"
+    assert "**Food stiffness matters.**" not in intro
+
+
+# ---------------------------------------------------------------- the reruns
+try:
+    import rerun_pages  # the harness: tests/rerun_pages.py
+except ImportError:  # not there yet: the tests below skip
+    rerun_pages = None
+CONTRASTS = sorted(rerun_pages.CONTRASTS) if rerun_pages else ["tmj_25k", "food_x0.1",
+                                                                "masseter_x1.5"]
+slow = pytest.mark.slow
+
+
+def _page(name: str, contrast: str):
+    if rerun_pages is None:
+        pytest.skip("the rerun harness tests/rerun_pages.py is not there")
+    return rerun_pages.rerun_page(name, contrast)
+
+
+def _overrides(contrast: str) -> dict[str, float]:
+    return {k: float(v) for k, v in (o.split("=", 1) for o in rerun_pages.CONTRASTS[contrast])}
+
+
+def _close(a, b, rel=1e-9, abs_=1e-9) -> bool:
+    return bool(np.isclose(float(a), float(b), rtol=rel, atol=abs_))
+
+
+def _peak(table: pd.DataFrame, tooth: str, location: str, direction: str) -> float:
+    row = table[(table.tooth == tooth) & (table.location == location)
+                & (table.direction == direction)]
+    assert len(row) == 1, (tooth, location, direction)
+    value = row.iloc[0]
+    return float(value["peak_N"] if "peak_N" in row else value["force_N"])
+
+
+# --- model
+@slow
+@pytest.mark.parametrize("contrast", CONTRASTS)
+def test_model_page_words_follow_its_tables(contrast):
+    from jawlab.book import tables as report
+    from jawlab.model.params import default_params
+
+    page = _page("model", contrast)
+    g, t = page.glue, page.tables
+    mech = t["model-mechanics.csv"].set_index("parameter").value.astype(float)
+    k_tmj, k_food = mech["TMJ spring stiffness (each side)"], mech["Food spring stiffness"]
+    assert _close(g["tmj_stiffness"], k_tmj) and _close(g["food_stiffness"], k_food)
+    word = "as stiff" if np.isclose(k_food, k_tmj) else "stiffer" if k_food > k_tmj else "softer"
+    assert g["food_vs_tmj"] == word
+    paper = report.mechanics_table(default_params()).set_index("parameter").value.astype(float)
+    changed = ~np.isclose(mech.reindex(paper.index).to_numpy(), paper.to_numpy())
+    assert int(changed.sum()) == g["n_mechanics_differ"]
+    assert g["mechanics_clause"].startswith("the paper's" if not changed.any() else "this build's")
+    muscles = t["model-table1-muscles.csv"]
+    assert _close(g["total_force"], 2 * muscles.max_force_N.sum())
+    differ = muscles[~np.isclose(muscles.max_force_N, muscles.published_max_force_N)]
+    assert g["n_forces_differ"] == len(differ)
+    if len(differ):
+        assert g["forces_clause"].startswith("This build's forces differ")
+        for name in differ.muscle:
+            assert name.lower() in g["forces_clause"]
+    else:
+        assert g["forces_clause"].startswith("The forces of the paper's Table 1")
+    # what the paper's own Table 1 implies does not move with this build's forces
+    implied = (muscles.published_max_force_N / muscles.published_pcsa_cm2).mean()
+    assert _close(g["strength_ratio_paper"], g["quoted_cm2"] / implied, rel=1e-9)
+    assert _close(g["strength_min"], muscles.force_per_area_N_per_cm2.min())
+
+
+# --- peaks
+@slow
+@pytest.mark.parametrize("contrast", CONTRASTS)
+def test_peaks_page_numbers_are_its_tables(contrast):
+    page = _page("peaks", contrast)
+    g, t = page.glue, page.tables
+    every = t["peaks-all.csv"]
+    tooth = g["tooth"]
+    assert _close(g["m1_occlusion"], _peak(every, "M1", "tooth", "occlusion"))
+    for d in ("occlusion", "protrusion", "retraction", "left", "right"):
+        assert _close(g[f"sel_{d}"], _peak(every, tooth, "tooth", d))
+    tidy = t["peaks-tooth.csv"]
+    assert list(tidy.columns) == ["tooth", "location", "direction", "peak_N"]
+    wide = tidy.pivot(index="tooth", columns="direction", values="peak_N")
+    teeth = list(dict.fromkeys(tidy.tooth))
+    wide = wide.reindex(teeth)
+    assert _close(g["occl_front"], wide.occlusion.iloc[0])
+    assert _close(g["occl_back"], wide.occlusion.iloc[-1])
+    assert g["n_protrusion"] == int((wide.protrusion > wide.retraction).sum())
+    assert g["n_right"] == int((wide.right > wide.left).sum())
+
+
+@slow
+@pytest.mark.parametrize("contrast", CONTRASTS)
+def test_peaks_page_verdicts_follow_its_numbers(contrast):
+    from jawlab.paper.scorecard import ALMOST_ALL, HALF_BAND
+
+    page = _page("peaks", contrast)
+    g, t = page.glue, page.tables
+    wide = t["peaks-tooth.csv"].pivot(index="tooth", columns="direction", values="peak_N")
+    wide = wide.reindex(list(dict.fromkeys(t["peaks-tooth.csv"].tooth)))
+    shear = wide[["protrusion", "retraction", "left", "right"]].max(axis=1)
+    dominant = int((wide.occlusion > shear).sum())
+    assert (g["occl_dominance"] == "Occlusal force dominates at every tooth") == (
+        dominant == len(wide))
+    steps = np.diff(wide.occlusion.to_numpy())
+    rising = wide.occlusion.iloc[-1] > wide.occlusion.iloc[0]
+    assert g["occl_trend"].startswith("rises" if rising else "falls")
+    assert g["occl_trend"].endswith("steadily") == bool((steps > 0).all() or (steps < 0).all())
+    left, right = t["peaks-tmj-left.csv"], t["peaks-tmj-right.csv"]
+    both = left.merge(right, on=["tooth", "direction"], suffixes=("_l", "_r"))
+    n_bal = int((both.peak_N_r > both.peak_N_l).sum())
+    assert (g["n_balancing"], g["n_tmj"]) == (n_bal, len(both))
+    assert ("does not hold" in g["balancing_verdict"]) == (n_bal < ALMOST_ALL * len(both))
+    m1 = both[(both.tooth == "M1") & (both.direction == "occlusion")].iloc[0]
+    ratio = m1.peak_N_l / m1.peak_N_r
+    assert _close(g["wb_ratio_m1"], ratio)
+    assert g["wb_verdict"].startswith("within" if HALF_BAND[0] <= ratio <= HALF_BAND[1]
+                                      else "outside")
+
+
+@slow
+@pytest.mark.parametrize("contrast", CONTRASTS)
+def test_peaks_page_says_whose_parameters_and_computes_the_papers(contrast):
+    from jawlab.model.params import default_params
+    from jawlab.solvers import solve_teeth
+    from jawlab.solvers.peaks import peak_table
+
+    page = _page("peaks", contrast)
+    g = page.glue
+    set_ = _overrides(contrast)
+    stiff = {"tmj.stiffness", "food.stiffness"} & set(set_)
+    assert g["disp_scope"] == ("this build's" if stiff else "the paper's")
+    assert g["params_scope"] == "this build's"
+    if "tmj.stiffness" in set_:
+        assert _close(g["disp_k_tmj"], set_["tmj.stiffness"])
+    if "food.stiffness" in set_:
+        assert _close(g["disp_k_food"], set_["food.stiffness"])
+    k_food, k_tmj = g["disp_k_food"], g["disp_k_tmj"]
+    word = "as stiff" if np.isclose(k_food, k_tmj) else "stiffer" if k_food > k_tmj else "softer"
+    assert g["disp_food_vs_joint"].startswith(word)
+    # the intro's value: the paper's parameters, computed, beside this build's
+    paper_m1 = peak_table(solve_teeth(default_params(), ["M1"]))
+    paper_m1 = float(paper_m1[(paper_m1.location == "tooth")
+                              & (paper_m1.direction == "occlusion")].force_N.iloc[0])
+    assert _close(g["m1_occlusion_paper"], paper_m1, rel=1e-6)
+    assert f"{paper_m1:.1f} N" in g["m1_intro"]
+    assert f"{g['m1_occlusion']:.1f} N" in g["m1_intro"]
+    # every name the intro takes from this page is glued by it
+    intro = (ROOT / "book" / "intro.md").read_text("utf-8")
+    for name in re.findall(r"/notebooks/peaks\.ipynb::(\w+)", intro):
+        assert name in g, name
+
+
+@slow
+@pytest.mark.parametrize("contrast", CONTRASTS)
+def test_peaks_page_displacement_words_follow_its_tables(contrast):
+    page = _page("peaks", contrast)
+    g, t = page.glue, page.tables
+    by_tooth = t["peaks-displacement-by-tooth.csv"]
+    at = by_tooth[(by_tooth.tooth == g["disp_tooth"]) & (by_tooth.statistic == "peak")].iloc[0]
+    assert _close(g["disp_cond_peak"], max(at.condyle_left_mm, at.condyle_right_mm))
+    assert _close(g["disp_up_peak"], at.condyle_up_mm)
+    assert g["disp_mostly"] == ("mostly upward" if at.condyle_up_mm >= at.condyle_forward_mm
+                                else "more forward than upward")
+    assert (g["disp_food_cond_words"] == "and the condyles hardly at all") == (
+        g["disp_cond_food_range"] < 0.1 * g["disp_cond_peak"])
+    assert (g["disp_slope_words"] == "almost as the inverse of") == (
+        abs(g["disp_slope"] - 1) <= 0.15)
+
+
+# --- contributions
+@slow
+@pytest.mark.parametrize("contrast", CONTRASTS)
+def test_contributions_page_words_follow_its_tables(contrast):
+    page = _page("contributions", contrast)
+    g, t = page.glue, page.tables
+    models = t["contributions-per-model.csv"]
+    assert _close(g["r2_min"], models.r_squared.min())
+    assert g["n_all_retained"] == int((models.n_retained == g["n_muscles"]).sum())
+    r2 = models.r_squared.min()
+    assert ("very nearly additive" in g["additive_sentence"]) == (r2 >= 0.99)
+    assert ("only roughly" in g["additive_sentence"]) == (r2 < 0.95)
+    per = t["contributions-per-muscle.csv"]
+    assert _close(g["se_max"], per.contribution_se_N.max())
+    tooth = per[per.location == "tooth"].contribution_N.abs().max()
+    small = per.contribution_se_N.max() < 0.01 * tooth
+    assert (g["whisker_words"] == "are too short to see at this scale") == small
+    statements = t["contributions-statements.csv"]
+    n_hold = int((statements.answer == "yes").sum())
+    assert (g["n_hold"], g["n_checks"]) == (n_hold, len(statements))
+    assert g["hold_verb"] == ("holds" if n_hold == 1 else "hold")
+    tidy = t["contributions-all-directions.csv"]
+    assert list(tidy.columns) == ["location", "muscle", "direction", "contribution_N"]
+    cell = tidy[(tidy.location == "tmj_left") & (tidy.muscle == "masseter_left")
+                & (tidy.direction == "occlusion")].contribution_N
+    assert _close(g["tmj_masseter_left"], cell.iloc[0])
+
+
+# --- validation
+@slow
+@pytest.mark.parametrize("contrast", CONTRASTS)
+def test_validation_page_words_follow_its_tables(contrast):
+    page = _page("validation", contrast)
+    g, t = page.glue, page.tables
+    summary = t["validation-solver-summary.csv"]
+    assert _close(g["largest_force"], summary.largest_force_N.max())  # 1459 N is in Table V1
+    assert g["largest_force_tooth"] == summary.loc[summary.largest_force_N.idxmax(), "tooth"]
+    worst = summary.max_N.max()
+    assert g["diff_visibility"] == ("far below anything a figure or table could show"
+                                    if worst < 0.005 else "below what the tables show (0.1 N)"
+                                    if worst < 0.05 else "large enough to show in the tables")
+    assert g["params_at"] == "with this build's parameters"
+    m1 = t["validation-m1-occlusal.csv"].set_index("kind")
+    ours = float(m1.force_N["this edition"].iloc[0] if isinstance(m1.force_N["this edition"],
+                                                                   pd.Series)
+                 else m1.force_N["this edition"])
+    assert _close(g["m1_static"], ours)
+    experiment = float(m1.force_N["experiment"])
+    assert g["m1_exp_side"] == ("above" if ours > experiment else "below"
+                                if ours < experiment else "within the range of")
+    others = t["validation-m1-occlusal.csv"].query("kind == 'other model'").force_N
+    assert g["m1_others_side"] == ("above" if ours > others.max() else "below"
+                                   if ours < others.min() else "within the range of")
+    same = g["kv_static_above"] == 0
+    assert ("find the same equilibria" in g["kv_same_sentence"]) == same
+
+
+# --- discussion
+@slow
+@pytest.mark.parametrize("contrast", CONTRASTS)
+def test_discussion_page_says_and_shows_one_measure(contrast):
+    page = _page("discussion", contrast)
+    g, t = page.glue, page.tables
+    effects = t["discussion-stiffness-effects.csv"]
+    for case in ("food", "tmj"):
+        rows = effects[effects.case == case]
+        assert _close(g[f"{case}_tooth_change"], rows.tooth.max()), case  # Table D2's maxima
+        assert _close(g[f"{case}_tmj_change"], rows[["tmj_left", "tmj_right"]].max().max())
+    stiff = t["discussion-stiffness-rows.csv"]
+    for name, key in (("food_stiffness", "food"), ("tmj_stiffness", "tmj")):
+        r = stiff[stiff.parameter == name]
+        assert _close(g[f"{key}_pct_tooth"], r[r.location == "tooth"].percent.max())
+        assert _close(g[f"{key}_pct_joint"], r[r.location != "tooth"].percent.max())
+
+
+@slow
+@pytest.mark.parametrize("contrast", CONTRASTS)
+def test_discussion_page_verdicts_follow_its_numbers(contrast):
+    from jawlab.paper.scorecard import SMITH_RATIO
+
+    page = _page("discussion", contrast)
+    g, t = page.glue, page.tables
+    ordered = g["ours_vert"] < g["ours_lat"] < g["ours_ap"]
+    assert g["order_verdict"] == ("bear that ordering out" if ordered
+                                  else "do not bear that ordering out")
+    a, b = g["food_pct_tooth"], g["tmj_pct_tooth"]
+    assert g["food_vs_tmj_words"] == ("about as much as" if 2 / 3 <= a / b <= 3 / 2
+                                      else "more than" if a > b else "less than")
+    assert g["joints_feel"].startswith("The joint forces" if g["both_tmj_low"] > g["both_tooth_low"]
+                                       else "The bite forces")
+    wb = g["wb_m1"]
+    assert g["smith_words"] == ("lies below" if wb < SMITH_RATIO[0] else "lies above"
+                                if wb > SMITH_RATIO[1] else "lies within")
+    assert g["hylander_words"].endswith("agrees") == (wb < 1)
+    assert "with this build's" in g["tmj_row_sentence"]  # the paper's row, and this build's
+    assert g["food_flags_ours"] <= g["flags_ours"]
+    claims = t["discussion-claims.csv"]
+    assert (g["n_claims_hold"], g["n_claims"]) == (int((claims.answer == "yes").sum()),
+                                                   len(claims))
+    robust = t["discussion-robustness.csv"]
+    assert g["flags_ours"] == int(robust.ours_flagged.sum())
