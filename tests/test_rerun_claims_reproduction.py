@@ -352,6 +352,10 @@ def test_discussion_page_verdicts_follow_its_numbers(contrast):
     assert g["smith_words"] == ("lies below" if wb < SMITH_RATIO[0] else "lies above"
                                 if wb > SMITH_RATIO[1] else "lies within")
     assert g["hylander_words"].endswith("agrees") == (wb < 1)
+    share = g["ratio_tooth"] / min(g["food_tooth_change"], g["tmj_tooth_change"])
+    assert g["ratio_words"] == ("nearly the same peaks as" if share <= 0.2 else
+                                "peaks similar to those of" if share <= 0.5 else
+                                "peaks unlike those of")
     assert "with this build's" in g["tmj_row_sentence"]  # the paper's row, and this build's
     assert g["food_flags_ours"] <= g["flags_ours"]
     claims = t["discussion-claims.csv"]

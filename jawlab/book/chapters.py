@@ -646,8 +646,11 @@ def discussion_numbers(*, ours, printed, rows, demo, demo_paper, robust, peaks, 
                           else "The bite forces feel it more than the joint forces.")
     ratio = stiff.ratio_difference(demo)
     alone = min(out["food_tooth_change"], out["tmj_tooth_change"])
-    out["ratio_words"] = ("nearly the same peaks as" if ratio["tooth"] <= 0.1 * alone
-                          else "peaks that differ from those of")
+    share = ratio["tooth"] / alone  # the ratio's miss beside either stiffness's own effect
+    out["ratio_share_pct"] = 100 * share
+    out["ratio_words"] = ("nearly the same peaks as" if share <= 0.2 else
+                          "peaks similar to those of" if share <= 0.5 else
+                          "peaks unlike those of")
     # The TMJ-stiffness row with the paper's parameters: the demonstration's TMJ case runs
     # over the paper's levels of that input, so its range is the row (computed, in a rerun,
     # with the paper's parameters).
