@@ -206,6 +206,7 @@ def test_peaks_page_verdicts_follow_its_numbers(contrast):
     assert _close(g["wb_ratio_m1"], ratio)
     assert g["wb_verdict"].startswith("within" if HALF_BAND[0] <= ratio <= HALF_BAND[1]
                                       else "outside")
+    assert f"{ratio:.2f} times" in g["wb_sentence"] and g["wb_verdict"] in g["wb_sentence"]
 
 
 @slow

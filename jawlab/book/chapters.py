@@ -512,14 +512,21 @@ def peaks_numbers(*, peaks, wide, teeth, tooth, m1_paper_parameters, is_paper
     out["balancing_share_pct"] = 100.0 * n_bal / n_tmj
     holds = n_bal >= ALMOST_ALL * n_tmj
     out["balancing_verdict"] = (
-        f"{'at least' if holds else 'short of'} the {100 * ALMOST_ALL:.0f} % that the "
-        "scorecard reads as \u201calmost all\u201d, so the paper's statement "
+        f"{'at least' if holds else 'short of'} the {100 * ALMOST_ALL:.0f} % the scorecard "
+        "takes \u201calmost all\u201d to mean, so the paper's statement "
         f"{'holds' if holds else 'does not hold'} here")
     wb_m1 = report.working_over_balancing(peaks, "M1", "occlusion")
     lo, hi = HALF_BAND
     out["wb_ratio_m1"] = wb_m1
     out["wb_verdict"] = (f"{'within' if lo <= wb_m1 <= hi else 'outside'} the {lo:g}\u2013{hi:g} "
-                         "that the scorecard reads as roughly one half")
+                         "the scorecard takes roughly one half to mean")
+    at_m1 = (f"the working-side occlusal peak is {wb_m1:.2f} times the balancing-side one, "
+             f"{out['wb_verdict']}")
+    out["wb_sentence"] = (
+        f"With the food at M1, where the paper reports roughly one half, {at_m1}." if tooth == "M1"
+        else f"With the food at {tooth}, the working-side occlusal peak is "
+             f"{report.working_over_balancing(peaks, tooth, 'occlusion'):.2f} times the "
+             f"balancing-side one; at M1, where the paper reports roughly one half, {at_m1[4:]}.")
     m1 = report.peak_value(peaks, "M1", "tooth", "occlusion")
     out["m1_occlusion_paper"] = float(m1_paper_parameters)
     out["m1_intro"] = (f"{m1_paper_parameters:.1f} N" if is_paper else
