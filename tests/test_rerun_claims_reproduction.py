@@ -70,7 +70,7 @@ def test_every_glue_the_page_names_is_glued_by_its_code(page):
     source = _code(page) + (ROOT / "jawlab" / "book" / "chapters.py").read_text("utf-8")
     literal = set(re.findall(r'"([A-Za-z0-9_]+)"', source))
     # names made by f-strings: f"sel_{direction}", f"kv_{ref}_max"
-    patterns = [re.compile("^" + re.sub(r"\\\{[^}]*\\\}", r"\\w+", re.escape(f)) + "$")
+    patterns = [re.compile("^" + re.sub(r"\\\{[^}]*\\\}", r"\\w*", re.escape(f)) + "$")
                 for f in re.findall(r'f"([A-Za-z0-9_{}]+)"', source) if "{" in f]
     missing = [n for n in sorted(names)
                if n not in literal and not any(p.match(n) for p in patterns)]
@@ -137,8 +137,8 @@ def test_model_page_words_follow_its_tables(contrast):
     assert _close(g["tmj_stiffness"], k_tmj) and _close(g["food_stiffness"], k_food)
     word = "as stiff" if np.isclose(k_food, k_tmj) else "stiffer" if k_food > k_tmj else "softer"
     assert g["food_vs_tmj"] == word
-    paper = report.mechanics_table(default_params()).set_index("parameter").value.astype(float)
-    changed = ~np.isclose(mech.reindex(paper.index).to_numpy(), paper.to_numpy())
+    paper = report.mechanics_table(default_params()).value.astype(float)  # same rows, in order
+    changed = ~np.isclose(mech.to_numpy(), paper.to_numpy())
     assert int(changed.sum()) == g["n_mechanics_differ"]
     assert g["mechanics_clause"].startswith("the paper's" if not changed.any() else "this build's")
     muscles = t["model-table1-muscles.csv"]
@@ -347,16 +347,22 @@ def test_discussion_page_verdicts_follow_its_numbers(contrast):
     a, b = g["food_pct_tooth"], g["tmj_pct_tooth"]
     assert g["food_vs_tmj_words"] == ("about as much as" if 2 / 3 <= a / b <= 3 / 2
                                       else "more than" if a > b else "less than")
+    assert g["influence_words"].startswith(g["food_vs_tmj_words"].split()[0])
+    assert g["mirror_words"].startswith("as ours does") == (g["food_vs_tmj_words"]
+                                                            == "about as much as")
     assert g["joints_feel"].startswith("The joint forces" if g["both_tmj_low"] > g["both_tooth_low"]
                                        else "The bite forces")
     wb = g["wb_m1"]
     assert g["smith_words"] == ("lies below" if wb < SMITH_RATIO[0] else "lies above"
                                 if wb > SMITH_RATIO[1] else "lies within")
     assert g["hylander_words"].endswith("agrees") == (wb < 1)
-    share = g["ratio_tooth"] / min(g["food_tooth_change"], g["tmj_tooth_change"])
-    assert g["ratio_words"] == ("nearly the same peaks as" if share <= 0.2 else
-                                "peaks similar to those of" if share <= 0.5 else
-                                "peaks unlike those of")
+    for key, miss, alone in (("", g["ratio_tooth"], min(g["food_tooth_change"],
+                                                         g["tmj_tooth_change"])),
+                             ("_joint", g["ratio_tmj"], min(g["food_tmj_change"],
+                                                            g["tmj_tmj_change"]))):
+        share = miss / alone
+        assert g[f"ratio_words{key}"] == ("nearly the same peaks" if share <= 0.2 else
+                                          "similar peaks" if share <= 0.5 else "different peaks")
     assert "with this build's" in g["tmj_row_sentence"]  # the paper's row, and this build's
     assert g["food_flags_ours"] <= g["flags_ours"]
     claims = t["discussion-claims.csv"]

@@ -636,6 +636,11 @@ def discussion_numbers(*, ours, printed, rows, demo, demo_paper, robust, peaks, 
     a, b = out["food_pct_tooth"], out["tmj_pct_tooth"]
     out["food_vs_tmj_words"] = ("about as much as" if 2 / 3 <= a / b <= 3 / 2 else
                                 "more than" if a > b else "less than")
+    out["influence_words"] = {"about as much as": "about as influential as",
+                              "more than": "more influential than",
+                              "less than": "less influential than"}[out["food_vs_tmj_words"]]
+    out["mirror_words"] = ("as ours does at the tooth" if out["food_vs_tmj_words"]
+                           == "about as much as" else "which ours does not at the tooth")
     # Table D2's measure: the largest change of any peak from its best estimate.
     joints = ("tmj_left", "tmj_right")
     for case in ("food", "tmj"):
@@ -653,11 +658,13 @@ def discussion_numbers(*, ours, printed, rows, demo, demo_paper, robust, peaks, 
                           else "The bite forces feel it more than the joint forces.")
     ratio = stiff.ratio_difference(demo)
     alone = min(out["food_tooth_change"], out["tmj_tooth_change"])
-    share = ratio["tooth"] / alone  # the ratio's miss beside either stiffness's own effect
-    out["ratio_share_pct"] = 100 * share
-    out["ratio_words"] = ("nearly the same peaks as" if share <= 0.2 else
-                          "peaks similar to those of" if share <= 0.5 else
-                          "peaks unlike those of")
+    # The ratio's miss beside either stiffness's own effect there, at the tooth and joints.
+    alone_joint = min(out["food_tmj_change"], out["tmj_tmj_change"])
+    miss_joint = max(ratio["tmj_left"], ratio["tmj_right"])
+    for key, share in (("", ratio["tooth"] / alone), ("_joint", miss_joint / alone_joint)):
+        out[f"ratio_share{key}_pct"] = 100 * share
+        out[f"ratio_words{key}"] = ("nearly the same peaks" if share <= 0.2 else
+                                    "similar peaks" if share <= 0.5 else "different peaks")
     # The TMJ-stiffness row with the paper's parameters: the demonstration's TMJ case runs
     # over the paper's levels of that input, so its range is the row (computed, in a rerun,
     # with the paper's parameters).
