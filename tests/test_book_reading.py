@@ -178,6 +178,12 @@ def test_the_validation_pages_largest_force_is_in_its_table():
                   r"a joint \(Table V1's last column\), is ([\d,.]+) N", _prose(path))
     assert m, "the sentence naming the largest force"
     assert _number(m.group(1)) == largest
+    rows = _table_after(path.read_text("utf-8"), "tbl-kernel-agreement")
+    header, body = rows[0], rows[1:]
+    assert header[-1] == "Largest force (N)", header
+    static = max(_number(r[-1]) for r in body if r[0] == "static")
+    m = re.search(r"the largest force static finds in the sample \(\s*([\d,.]+) N", _prose(path))
+    assert m and _number(m.group(1)) == static
 
 
 @needs_html

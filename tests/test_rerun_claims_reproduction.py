@@ -312,6 +312,9 @@ def test_validation_page_words_follow_its_tables(contrast):
     others = t["validation-m1-occlusal.csv"].query("kind == 'other model'").force_N
     assert g["m1_others_side"] == ("above" if ours > others.max() else "below"
                                    if ours < others.min() else "within the range of")
+    kernel = t["validation-kernel-summary.csv"]
+    assert _close(g["kv_largest_force"],
+                  kernel[kernel.reference == "static"].largest_force_N.max())  # in Table V4
     same = g["kv_static_above"] == 0
     assert ("find the same equilibria" in g["kv_same_sentence"]) == same
 

@@ -374,7 +374,8 @@ def kernel_validation_numbers(*, agreement, n_sets, seed, n_inputs, tolerance, s
     out["kv_teeth"] = agreement.tooth.nunique()
     out["kv_tolerance"] = plain_number(tolerance)
     out["kv_seconds"] = float(seconds)
-    out["kv_largest_force"] = float(agreement.largest_force_N.max())
+    static = agreement[agreement.reference == "static"]  # "the largest force static finds"
+    out["kv_largest_force"] = float((static if len(static) else agreement).largest_force_N.max())
     out["kv_equilibria"] = len(agreement)
     for ref, rows in agreement.groupby("reference", sort=False):
         worst = rows.loc[rows.max_abs_diff_N.idxmax()]
