@@ -353,8 +353,15 @@ def test_discussion_page_verdicts_follow_its_numbers(contrast):
     assert g["influence_words"].startswith(g["food_vs_tmj_words"].split()[0])
     assert g["mirror_words"].startswith("as ours does") == (g["food_vs_tmj_words"]
                                                             == "about as much as")
-    assert g["joints_feel"].startswith("The joint forces" if g["both_tmj_low"] > g["both_tooth_low"]
-                                       else "The bite forces")
+    if not np.isnan(float(g["both_tmj_low"])) and not np.isnan(float(g["both_tooth_low"])):
+        assert g["joints_feel"].startswith("The joint forces" if g["both_tmj_low"]
+                                           > g["both_tooth_low"] else "The bite forces")
+        assert g["joints_feel"] in g["both_sentence"]
+    else:  # a scaled model left the validity domain: the page says so, and which
+        assert g["n_left_out"] > 0 and "left out" in g["demo_coverage"]
+        assert "validity domain" in g["both_sentence"]
+    effects = t["discussion-stiffness-effects.csv"]
+    assert len(effects) == 3 * (len(set(effects.factor))) - g["n_left_out"]
     wb = g["wb_m1"]
     assert g["smith_words"] == ("lies below" if wb < SMITH_RATIO[0] else "lies above"
                                 if wb > SMITH_RATIO[1] else "lies within")

@@ -609,9 +609,11 @@ def discussion_numbers(*, ours, printed, rows, demo, demo_paper, robust, peaks, 
     parameters (the same frame when ``is_paper``); ``robust``:
     :func:`~jawlab.paper.scorecard.robustness`; ``peaks``: this build's sweep.
     """
-    from jawlab.book import tables as report
-    from jawlab.experiments import stiffness as stiff
     import pandas as pd
+
+    from jawlab.book import tables as report
+    from jawlab.book.pages import factor_text
+    from jawlab.experiments import stiffness as stiff
 
     from jawlab.model.names import in_sentence, parameter_label
     from jawlab.paper import scorecard as rr
@@ -648,15 +650,50 @@ def discussion_numbers(*, ours, printed, rows, demo, demo_paper, robust, peaks, 
         out[f"{case}_tooth_change"] = stiff.largest_change(demo, case, "tooth")
         out[f"{case}_tmj_change"] = stiff.largest_change(demo, case, joints)
     factors = sorted(set(demo.factor))
-    hi_t = stiff.largest_change(demo, "both", "tooth", factors[-1])
-    lo_t = stiff.largest_change(demo, "both", "tooth", factors[0])
-    hi_j = stiff.largest_change(demo, "both", joints, factors[-1])
-    lo_j = stiff.largest_change(demo, "both", joints, factors[0])
+    f_lo, f_hi = factors[0], factors[-1]
+
+    def change(case, where, factor) -> float:  # nan where the scaled model was left out
+        try:
+            return stiff.largest_change(demo, case, where, factor)
+        except KeyError:
+            return float("nan")
+
+    hi_t, lo_t = change("both", "tooth", f_hi), change("both", "tooth", f_lo)
+    hi_j, lo_j = change("both", joints, f_hi), change("both", joints, f_lo)
+    out.update(both_tooth_high=hi_t, both_tooth_low=lo_t, both_tmj_high=hi_j, both_tmj_low=lo_j)
     out["second_order_words"] = (
         "the second-order effect, larger when the springs are softer and the mandible "
         "rotates further" if lo_t > hi_t and lo_j > hi_j else "the second-order effect")
     out["joints_feel"] = ("The joint forces feel it more than the bite forces." if lo_j > lo_t
                           else "The bite forces feel it more than the joint forces.")
+    lo_text, hi_text = factor_text(f_lo), factor_text(f_hi)
+    if np.isnan([hi_t, lo_t, hi_j, lo_j]).any():
+        have = [(f, t, j) for f, t, j in ((f_hi, hi_t, hi_j), (f_lo, lo_t, lo_j))
+                if not np.isnan(t)]
+        out["both_sentence"] = " ".join(
+            [f"Scaling both stiffnesses together by a factor of {factor_text(f)} moves the "
+             f"peaks at the tooth by at most {t:.1f} N and those at the joints by at most "
+             f"{j:.1f} N." for f, t, j in have]
+            + ["With this build's parameters, scaling both further leaves the model's validity "
+               "domain (see the caption of Fig. D1), so the second-order effect is not "
+               "measured at both ends here."])
+    else:
+        out["both_sentence"] = (
+            f"Scaling both stiffnesses together by a factor of {hi_text} moves the peaks at the "
+            f"tooth by at most {hi_t:.1f} N and those at the joints by at most {hi_j:.1f} N. "
+            f"Scaling both by {lo_text} moves the tooth's peaks by up to {lo_t:.1f} N and the "
+            f"joints' by up to {lo_j:.1f} N: {out['second_order_words']}. {out['joints_feel']}")
+    left_out = demo.attrs.get("unsolvable", [])
+    from jawlab.model.names import STIFFNESS_CASES
+
+    out["n_left_out"] = len(left_out)
+    out["demo_coverage"] = (
+        "Every scaled model reaches equilibrium inside the model's validity domain." if not
+        left_out else
+        f"With this build's parameters, {len(left_out)} of the scaled models leave the model's "
+        "validity domain (a condyle would move further than a joint spring can stand for) and "
+        "are left out: " + sr.and_list([f"{STIFFNESS_CASES[c]} at {factor_text(f)}"
+                                        for c, f, _ in left_out]) + ".")
     ratio = stiff.ratio_difference(demo)
     alone = min(out["food_tooth_change"], out["tmj_tooth_change"])
     # The ratio's miss beside either stiffness's own effect there, at the tooth and joints.

@@ -33,25 +33,40 @@ def stiffness_factors() -> tuple[float, ...]:
 
 
 def stiffness_demo(params: JawParams, tooth: str = "M1", *, factors: Sequence[float] | None = None,
-                   solver: str = DEFAULT_SOLVER, executor=None, store_root=None) -> pd.DataFrame:
+                   solver: str = DEFAULT_SOLVER, executor=None, store_root=None,
+                   skip_unsolvable: bool = False) -> pd.DataFrame:
     """Peak forces with the food at ``tooth`` when the TMJ stiffness, the food stiffness or
     both are multiplied by each factor (default :func:`stiffness_factors`).
 
     One row per case, factor, location and direction: ``tmj_stiffness``,
     ``food_stiffness`` (N/m), ``force_N`` and ``change_N`` from the unscaled model.
     Each model is one :func:`jawlab.experiments.sweep.sweep` (cached in the results store).
+
+    ``skip_unsolvable``: leave out a scaled model that no solver can bring to equilibrium
+    inside the validity domain (a joint made so lax that a condyle leaves its fossa, say)
+    instead of raising; the frame's ``attrs["unsolvable"]`` lists ``(case, factor, why)``
+    of each.  The unscaled model is never left out.
     """
+    from jawlab.errors import NotSolvableError
+
     factors = tuple(stiffness_factors() if factors is None else factors)
     if 1.0 not in factors:
         factors = (*factors, 1.0)
     frames = []
+    unsolvable: list[tuple[str, float, str]] = []
     for case in STIFFNESS_CASES:
         for f in factors:
             k_tmj = params.tmj_stiffness * (f if case in ("tmj", "both") else 1.0)
             k_food = params.food_stiffness * (f if case in ("food", "both") else 1.0)
             model = params.replace(**{"tmj.stiffness": k_tmj, "food.stiffness": k_food})
-            peaks = sweep(model, solver=solver, executor=executor, store_root=store_root,
-                          teeth=[tooth])
+            try:
+                peaks = sweep(model, solver=solver, executor=executor, store_root=store_root,
+                              teeth=[tooth])
+            except NotSolvableError as exc:
+                if not skip_unsolvable or f == 1.0:
+                    raise
+                unsolvable.append((case, float(f), str(exc)))
+                continue
             frames.append(peaks.drop(columns=["tooth", "pattern"]).assign(
                 case=case, factor=float(f), tmj_stiffness=k_tmj, food_stiffness=k_food))
     out = pd.concat(frames, ignore_index=True)
@@ -59,8 +74,10 @@ def stiffness_demo(params: JawParams, tooth: str = "M1", *, factors: Sequence[fl
         ["location", "direction"])["force_N"]
     out["change_N"] = out.force_N - base.reindex(
         pd.MultiIndex.from_frame(out[["location", "direction"]])).to_numpy()
-    return out[["case", "factor", "tmj_stiffness", "food_stiffness", "location", "direction",
-                "force_N", "change_N"]]
+    out = out[["case", "factor", "tmj_stiffness", "food_stiffness", "location", "direction",
+               "force_N", "change_N"]]
+    out.attrs["unsolvable"] = unsolvable
+    return out
 
 
 def stiffness_effects(demo: pd.DataFrame) -> pd.DataFrame:
