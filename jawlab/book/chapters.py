@@ -599,21 +599,30 @@ def validation_numbers(*, largest_force, max_diff, is_paper, comparison, summary
 FOOD_MATTERS_PCT = 5.0
 
 
-def discussion_numbers(*, ours, printed, rows, demo, demo_paper, robust, peaks, is_paper
+def _largest_change(demo, case: str, locations, factor: float | None = None) -> float:
+    """The largest |change| (N) of any peak at ``locations`` in one case of a stiffness
+    demonstration (at one ``factor`` or over all); nan where that model was left out."""
+    sub = demo[(demo.case == case) & demo.location.isin(list(locations))]
+    if factor is not None:
+        sub = sub[np.isclose(sub.factor, factor)]
+    return float(sub.change_N.abs().max()) if len(sub) else float("nan")
+
+
+def discussion_numbers(*, ours, printed, rows, demo, demo_paper, ratio, robust, peaks, is_paper
                        ) -> dict[str, Any]:
     """The discussion page's numbers and verdicts, by glue name.
 
     ``ours``/``printed``: our Table 4 and the paper's; ``rows``:
     :func:`jawlab.paper.scorecard.stiffness_rows`; ``demo``: :func:`~jawlab.experiments.
     stiffness.stiffness_demo` of this build and ``demo_paper`` the same with the paper's
-    parameters (the same frame when ``is_paper``); ``robust``:
+    parameters (the same frame when ``is_paper``); ``ratio``: its
+    :func:`~jawlab.experiments.stiffness.ratio_difference` (N per location); ``robust``:
     :func:`~jawlab.paper.scorecard.robustness`; ``peaks``: this build's sweep.
     """
     import pandas as pd
 
     from jawlab.book import tables as report
     from jawlab.book.pages import factor_text
-    from jawlab.experiments import stiffness as stiff
 
     from jawlab.model.names import in_sentence, parameter_label
     from jawlab.paper import scorecard as rr
@@ -647,16 +656,13 @@ def discussion_numbers(*, ours, printed, rows, demo, demo_paper, robust, peaks, 
     # Table D2's measure: the largest change of any peak from its best estimate.
     joints = ("tmj_left", "tmj_right")
     for case in ("food", "tmj"):
-        out[f"{case}_tooth_change"] = stiff.largest_change(demo, case, "tooth")
-        out[f"{case}_tmj_change"] = stiff.largest_change(demo, case, joints)
+        out[f"{case}_tooth_change"] = _largest_change(demo, case, ("tooth",))
+        out[f"{case}_tmj_change"] = _largest_change(demo, case, joints)
     factors = sorted(set(demo.factor))
     f_lo, f_hi = factors[0], factors[-1]
 
     def change(case, where, factor) -> float:  # nan where the scaled model was left out
-        try:
-            return stiff.largest_change(demo, case, where, factor)
-        except KeyError:
-            return float("nan")
+        return _largest_change(demo, case, (where,) if isinstance(where, str) else where, factor)
 
     hi_t, lo_t = change("both", "tooth", f_hi), change("both", "tooth", f_lo)
     hi_j, lo_j = change("both", joints, f_hi), change("both", joints, f_lo)
@@ -694,7 +700,6 @@ def discussion_numbers(*, ours, printed, rows, demo, demo_paper, robust, peaks, 
         "validity domain (a condyle would move further than a joint spring can stand for) and "
         "are left out: " + sr.and_list([f"{STIFFNESS_CASES[c]} at {factor_text(f)}"
                                         for c, f, _ in left_out]) + ".")
-    ratio = stiff.ratio_difference(demo)
     alone = min(out["food_tooth_change"], out["tmj_tooth_change"])
     # The ratio's miss beside either stiffness's own effect there, at the tooth and joints.
     alone_joint = min(out["food_tmj_change"], out["tmj_tmj_change"])
