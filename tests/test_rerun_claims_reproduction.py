@@ -91,6 +91,25 @@ def test_the_intro_scopes_the_first_molar_to_the_papers_parameters():
     assert "**Food stiffness matters.**" not in intro
 
 
+def test_the_stiffness_demonstration_leaves_out_a_model_outside_the_domain_and_says_so(tmp_path):
+    """A rerun with a lax joint (TMJ stiffness 25,000 N/m) scaled by a quarter leaves the
+    validity domain: the discussion page must still run, and name what it left out."""
+    from jawlab import experiments
+    from jawlab.errors import NotSolvableError
+    from jawlab.model.params import default_params
+
+    lax = default_params().replace(**{"tmj.stiffness": default_params().tmj_stiffness / 4})
+    kwargs = dict(factors=(0.25, 1.0), store_root=tmp_path)
+    with pytest.raises(NotSolvableError):
+        experiments.stiffness_demo(lax, "M1", **kwargs)
+    demo = experiments.stiffness_demo(lax, "M1", skip_unsolvable=True, **kwargs)
+    left_out = demo.attrs["unsolvable"]
+    assert {(c, f) for c, f, _ in left_out} == {("tmj", 0.25), ("both", 0.25)}
+    assert all("validity domain" in why for _, _, why in left_out)
+    kept = set(zip(demo.case, demo.factor, strict=True))
+    assert kept == {("tmj", 1.0), ("food", 0.25), ("food", 1.0), ("both", 1.0)}
+
+
 # ---------------------------------------------------------------- the reruns
 try:
     import rerun_pages  # the harness: tests/rerun_pages.py
