@@ -48,7 +48,7 @@ STALE = {
     "validation": ["far below anything", "Like the paper's model, jawlab's value lies above",
                    "find the same equilibria", "at the paper's parameters",
                    "the forces themselves reach"],
-    "discussion": ["bear that ordering out", "the difference is the food-stiffness row",
+    "discussion": ["that this edition\ndoes not reproduce", "bear that ordering out", "the difference is the food-stiffness row",
                    "about as much as the TMJ stiffness", "larger when the springs are softer",
                    "The joint forces feel it more", "nearly the same\npeaks",
                    "This edition reproduces the paper's TMJ-stiffness row",
