@@ -368,7 +368,11 @@ def test_peak_statements_on_the_sweep_and_on_altered_peaks(sweep_peaks):
     got = _by_short(rr.fig2_checks(altered, teeth) + rr.fig34_checks(altered, teeth))
     assert not got["protrusion > retraction at every tooth"]
     assert not got["forces rise posteriorly"] and not got["occlusal ≈ 3 × shearing"]
-    assert got["contralateral joint higher"]
+    assert got["contralateral joint higher (all directions)"]
+    # The compressive reading turns on the joints' occlusal (+y) peaks alone.
+    altered.loc[cell(location="tmj_right", direction="occlusion"), "force_N"] = 1.0
+    assert not _by_short(rr.fig34_checks(altered, teeth))[
+        "contralateral joint higher (compression)"]
     assert not rr.m1_check(altered.assign(force_N=altered.force_N + 2), "tooth", printed,
                            "Fig. 2").holds
 
@@ -401,6 +405,16 @@ def test_scorecard_counts_and_marks(sweep_peaks, contribution_table):
     card = rr.scorecard(checks).set_index("item")
     assert list(card.index) == list(rr.ITEMS)
     assert card.at["Table 4", "mark"] == "reproduced"  # the printed table against itself
+    assert card.at["Table 4", "numbers_mark"] == "reproduced"
+    # Numbers only where the paper prints them; statements only where it makes them.
+    for item in ("Fig. 1", "Fig. 4", "Figs 3–4", "Fig. 5", "Fig. 6"):
+        assert card.at[item, "numbers_mark"] == rr.NOT_APPLICABLE, item
+    for item in ("Table 1", "Table 2", "Table 3", "Table 4"):
+        assert card.at[item, "statement_mark"] == rr.NOT_APPLICABLE, item
+    assert (card["numbers_checks"] + card["statement_checks"] == card["checks"]).all()
+    assert (card["numbers_hold"] + card["statement_hold"] == card["hold"]).all()
+    named = [c.short or c.claim for c in checks]  # the page lists failed tests by these
+    assert len(set(named)) == len(named), [n for n in named if named.count(n) > 1]
     assert card["checks"].sum() == len(checks)  # every check belongs to one item
     assert (card["hold"] <= card["checks"]).all()
     assert sum(rr.mark_counts(card.reset_index()).values()) == len(card)
@@ -498,3 +512,19 @@ def test_built_book_shows_the_papers_figures_and_table4(item, page):
     else:
         text = [re.sub(r"<[^>]+>", "", t) for t in captions + headings]
         assert any(label.search(t) for t in text), f"{page}: no heading or caption names {item}"
+
+
+def test_a_cell_that_runs_too_long_is_one_line_not_an_internal_error(tmp_path, monkeypatch):
+    """A timed-out cell (a busy machine, sizes too large) ends the notebook with one line
+    naming the notebook and what to try, not papermill's exception."""
+    nb = nbformat.v4.new_notebook(cells=[
+        nbformat.v4.new_code_cell("x = 1", metadata={"tags": ["parameters"]}),
+        nbformat.v4.new_code_cell("import time\ntime.sleep(30)")])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    src = tmp_path / "slow.ipynb"
+    nbformat.write(nb, src)
+    monkeypatch.setattr(book, "CELL_TIMEOUT", 2)
+    error, seconds = book.execute_notebook(src, tmp_path / "out" / "slow.ipynb")
+    assert error is not None and error.startswith("slow: a cell ran longer than 2 s")
+    assert "\n" not in error and seconds < 30

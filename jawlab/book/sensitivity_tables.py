@@ -59,6 +59,9 @@ LANDMARKS = tuple(g.name for g in paper_groups() if g.kind == "landmark")
 STIFFNESSES = tuple(g.name for g in paper_groups() if g.kind == "stiffness")
 #: Percentiles bounding the "middle" of a sampled distribution (its central 90 %).
 PERCENTILES = (5, 95)
+#: An input is "influential" for an output where its total index ST reaches this (the
+#: values Fig. G3 writes in).
+ST_INFLUENTIAL = 0.05
 
 # Some imports above are re-exported for the sensitivity pages (noqa: F401 on them).
 
@@ -488,14 +491,29 @@ def significant_pairs(s2: pd.DataFrame) -> pd.DataFrame:
 
 
 def s2_inputs(indices: pd.DataFrame, significant: pd.DataFrame, k: int = 4,
-              outputs: Sequence[tuple[str, str]] = HEADLINE) -> list[str]:
+              outputs: Sequence[tuple[str, str]] = HEADLINE, limit: int | None = None
+              ) -> list[str]:
     """The inputs a second-order figure draws: the ``k`` largest-ST inputs of each of
     ``outputs`` and both inputs of every significant pair of those outputs (problem
-    order), so that every significant pair is on the figure."""
-    chosen = set(headline_inputs(indices, k, outputs))
-    for r in significant.itertuples(index=False):
-        if (r.location, r.direction) in set(outputs):
-            chosen.update((r.parameter_1, r.parameter_2))
+    order), so that every significant pair is on the figure.
+
+    ``limit``: at most this many inputs, for a figure that must stay legible: both inputs
+    of the significant pairs in order of |S2| (``significant`` comes largest first) while
+    they fit, then the largest-ST inputs; the pairs left out are in the page's CSV."""
+    pairs = [(r.parameter_1, r.parameter_2) for r in significant.itertuples(index=False)
+             if (r.location, r.direction) in set(outputs)]
+    top = headline_inputs(indices, k, outputs)
+    if limit is None:
+        chosen = set(top).union(*pairs) if pairs else set(top)
+    else:
+        chosen: set[str] = set()
+        for pair in pairs:
+            if len(chosen | set(pair)) <= limit:
+                chosen |= set(pair)
+        by_st = indices[indices.parameter.isin(top)].groupby("parameter").ST.max()
+        for p in by_st.sort_values(ascending=False, kind="stable").index:
+            if len(chosen) < limit:
+                chosen.add(p)
     return [p for p in dict.fromkeys(indices.parameter) if p in chosen]
 
 
@@ -762,6 +780,18 @@ def and_list(items: Sequence[str]) -> str:
     if not items:
         return "none"
     return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def counted(n: int, noun: str, plural: str | None = None, *, zero: str = "no") -> str:
+    """``(1, "cell")`` -> ``1 cell``, ``(3, "cell")`` -> ``3 cells``, ``(0, "cell")`` ->
+    ``no cells`` (``zero``: the word for none; ``plural``: where it is not ``noun + "s"``)."""
+    word = noun if n == 1 else (plural or noun + "s")
+    return f"{zero if n == 0 else f'{n:,d}'} {word}"
+
+
+def agrees(n: int, singular: str, plural: str) -> str:
+    """The verb that agrees with a count: ``(1, "passes", "pass")`` -> ``passes``."""
+    return singular if n == 1 else plural
 
 
 def teeth_indices(runs: dict[str, pd.DataFrame]) -> pd.DataFrame:
