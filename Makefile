@@ -1,4 +1,5 @@
-# jawlab: `make book` builds the book, `make test` runs the tests.
+# jawlab: `make book` builds the book, `make test` runs the tests (all but the slow and
+# cluster ones; `make test-all` runs every test; PYTEST_ARGS adds pytest options to either).
 # Both create $(VENV) (default .venv) from environment.lock on first use (hash-checked,
 # pinned), with $(PYTHON): `make test PYTHON=python3.12`, or beside the default venv
 # `make test PYTHON=python3.13 VENV=.venv-3.13`.  A venv made with another Python version
@@ -9,6 +10,7 @@ VENV      ?= .venv
 SUPPORTED := 3.11 3.12 3.13
 PYVER     := $(shell $(PYTHON) -c 'import sys; print("%d.%d" % sys.version_info[:2])' 2>/dev/null)
 PY        := $(VENV)/bin/python
+PYTEST_ARGS ?=
 STAMP     := $(VENV)/.jawlab-installed-py$(PYVER)
 
 # An unsupported or missing Python stops here, in one line, before anything is created.
@@ -18,7 +20,7 @@ $(error jawlab needs Python 3.11, 3.12 or 3.13, but PYTHON=$(PYTHON) is $(if $(P
 endif
 endif
 
-.PHONY: venv test book lint bench lock clean
+.PHONY: venv test test-all book lint bench lock clean
 
 venv: $(STAMP)
 
@@ -34,7 +36,11 @@ $(STAMP): environment.lock pyproject.toml
 	touch $(STAMP)
 
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest $(PYTEST_ARGS)
+
+# -m "" clears the default selection in pyproject.toml (not slow and not cluster).
+test-all: $(STAMP)
+	$(PY) -m pytest -m "" $(PYTEST_ARGS)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check jawlab tests benchmarks

@@ -16,6 +16,21 @@ from jawlab.model.params import default_params
 from jawlab.solvers.registry import solve_teeth
 
 
+#: The skip reason of every test that reads what `make book` built (_build/html, the
+#: supplement archive): such a test is marked `built`, so CI can run the rest while its own
+#: build runs and these after it (`-m built`), instead of collecting them before the book
+#: exists and skipping them.
+BUILT_BOOK_REASON = "the book is not built"
+
+
+@pytest.hookimpl(tryfirst=True)  # before -m deselects by marker
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if any(BUILT_BOOK_REASON in str(mark.kwargs.get("reason", ""))
+               for mark in item.iter_markers("skipif")):
+            item.add_marker(pytest.mark.built)
+
+
 @pytest.fixture(scope="session")
 def params():
     return default_params()
