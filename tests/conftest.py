@@ -15,7 +15,6 @@ import pytest
 from jawlab.model.params import default_params
 from jawlab.solvers.registry import solve_teeth
 
-
 #: The skip reason of every test that reads what `make book` built (_build/html, the
 #: supplement archive): such a test is marked `built`, so CI can run the rest while its own
 #: build runs and these after it (`-m built`), instead of collecting them before the book

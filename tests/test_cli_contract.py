@@ -181,6 +181,7 @@ def test_sigterm_and_ctrl_c_exit_130_with_one_line(tmp_path):
         assert not (tmp_path / f"o{sig}").exists()
 
 
+@pytest.mark.slow  # a full notebook rerun and its jupyter-book build
 def test_the_rerun_log_names_folders_that_exist(tmp_path):
     out = tmp_path / "rerun"
     proc = subprocess.run([sys.executable, "-c", CLI, "notebook", "model", "-o", str(out)],

@@ -79,6 +79,7 @@ def test_a_pure_rotation_moves_points_by_the_chord(params):
     assert np.degrees(dsp.rotation_angle(qpos)[0]) == pytest.approx(np.degrees(a))
 
 
+@pytest.mark.slow
 def test_the_summary(params, tmp_path, table):
     s = dsp.displacement_summary(params, "M1", store_root=tmp_path)
     assert set(s.by_tooth.tooth) == set(params.teeth)

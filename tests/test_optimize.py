@@ -202,6 +202,7 @@ def test_minmax_is_no_more_than_sumsqs_largest_activation(recruited):
     assert sumsq.objective <= a_minmax @ a_minmax + 1e-9
 
 
+@pytest.mark.slow
 def test_recruit_is_no_worse_than_an_independent_solution(params, half_bite, recruited):
     rng = np.random.default_rng(11)
     starts = [np.full(8, 0.5), rng.random(8)]
