@@ -70,25 +70,7 @@ def test_committed_notebooks_are_clean_and_parameterised(name):
         assert banned not in source, f"{name}: {banned!r} belongs in jawlab, not in a notebook"
 
 
-@pytest.mark.parametrize("name", NOTEBOOKS)
-def test_prose_numbers_are_glued(name):
-    """No digits typed into the Markdown of a notebook except labels (Fig./Table numbers,
-    tooth names, units, the 256 patterns and similar definitions)."""
-    nb = nbformat.read(ROOT / "notebooks" / f"{name}.ipynb", as_version=4)
-    text = "\n".join(c.source for c in nb.cells if c.cell_type == "markdown")
-    text = re.sub(r"\{[a-z:]+\}`[^`]*`", "", text)  # roles: glue, cite, download, doc
-    text = re.sub(r"`[^`]*`", "", text)  # inline code
-    text = re.sub(r"```.*?\n", "", text)
-    text = re.sub(r"\$\$.*?\$\$|\$[^$\n]+\$", "", text, flags=re.S)  # maths: symbols, not results
-    allowed = re.compile(
-        r"(Figs?\.|Tables?|Table|Figs)\s*[A-Z]?\d+(?:[–-]\d+)?(?:\s*(?:and|,)\s*[A-Z]?\d+)*"
-        r"|\b1 − ΣS1|ΣS1|\bS[12T]\b|\by = x\b"  # index names and the identity line
-        r"|\b[IPCM]\d\b|\b\d+ on/off|\b256\b|\beight\b|cm²|N/cm²|N/m²|10[⁰¹²³⁴⁵⁶⁷⁸⁹⁻]+"
-        r"|70 kg-force"
-        r"|697 N|\bx → −x\b"
-    )
-    stray = [m.group() for m in re.finditer(r"\d+(?:\.\d+)?", allowed.sub("", text))]
-    assert not stray, f"{name}: numbers typed into prose: {stray}"
+# Numbers typed into prose: tests/test_prose_numbers.py (every page, with reasons).
 
 
 # ------------------------------------------------------------------ parameters
@@ -386,7 +368,11 @@ def test_peak_statements_on_the_sweep_and_on_altered_peaks(sweep_peaks):
     got = _by_short(rr.fig2_checks(altered, teeth) + rr.fig34_checks(altered, teeth))
     assert not got["protrusion > retraction at every tooth"]
     assert not got["forces rise posteriorly"] and not got["occlusal ≈ 3 × shearing"]
-    assert got["contralateral joint higher"]
+    assert got["contralateral joint higher (all directions)"]
+    # The compressive reading turns on the joints' occlusal (+y) peaks alone.
+    altered.loc[cell(location="tmj_right", direction="occlusion"), "force_N"] = 1.0
+    assert not _by_short(rr.fig34_checks(altered, teeth))[
+        "contralateral joint higher (compression)"]
     assert not rr.m1_check(altered.assign(force_N=altered.force_N + 2), "tooth", printed,
                            "Fig. 2").holds
 
@@ -419,6 +405,16 @@ def test_scorecard_counts_and_marks(sweep_peaks, contribution_table):
     card = rr.scorecard(checks).set_index("item")
     assert list(card.index) == list(rr.ITEMS)
     assert card.at["Table 4", "mark"] == "reproduced"  # the printed table against itself
+    assert card.at["Table 4", "numbers_mark"] == "reproduced"
+    # Numbers only where the paper prints them; statements only where it makes them.
+    for item in ("Fig. 1", "Fig. 4", "Figs 3–4", "Fig. 5", "Fig. 6"):
+        assert card.at[item, "numbers_mark"] == rr.NOT_APPLICABLE, item
+    for item in ("Table 1", "Table 2", "Table 3", "Table 4"):
+        assert card.at[item, "statement_mark"] == rr.NOT_APPLICABLE, item
+    assert (card["numbers_checks"] + card["statement_checks"] == card["checks"]).all()
+    assert (card["numbers_hold"] + card["statement_hold"] == card["hold"]).all()
+    named = [c.short or c.claim for c in checks]  # the page lists failed tests by these
+    assert len(set(named)) == len(named), [n for n in named if named.count(n) > 1]
     assert card["checks"].sum() == len(checks)  # every check belongs to one item
     assert (card["hold"] <= card["checks"]).all()
     assert sum(rr.mark_counts(card.reset_index()).values()) == len(card)
@@ -516,3 +512,19 @@ def test_built_book_shows_the_papers_figures_and_table4(item, page):
     else:
         text = [re.sub(r"<[^>]+>", "", t) for t in captions + headings]
         assert any(label.search(t) for t in text), f"{page}: no heading or caption names {item}"
+
+
+def test_a_cell_that_runs_too_long_is_one_line_not_an_internal_error(tmp_path, monkeypatch):
+    """A timed-out cell (a busy machine, sizes too large) ends the notebook with one line
+    naming the notebook and what to try, not papermill's exception."""
+    nb = nbformat.v4.new_notebook(cells=[
+        nbformat.v4.new_code_cell("x = 1", metadata={"tags": ["parameters"]}),
+        nbformat.v4.new_code_cell("import time\ntime.sleep(30)")])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    src = tmp_path / "slow.ipynb"
+    nbformat.write(nb, src)
+    monkeypatch.setattr(book, "CELL_TIMEOUT", 2)
+    error, seconds = book.execute_notebook(src, tmp_path / "out" / "slow.ipynb")
+    assert error is not None and error.startswith("slow: a cell ran longer than 2 s")
+    assert "\n" not in error and seconds < 30

@@ -95,7 +95,7 @@ def test_the_scorecard_counts_add_up_on_the_page():
     rows = re.findall(r"<tr>(.*?)</tr>", table, flags=re.S)[1:]
     cells = [[htmllib.unescape(re.sub(r"<[^>]+>", "", c)).strip()
               for c in re.findall(r"<t[dh][^>]*>(.*?)</t[dh]>", r, flags=re.S)] for r in rows]
-    tests = sum(int(c[3]) for c in cells)
+    tests = sum(int(c[2].split(" of ")[1]) for c in cells)  # "Tests holding": "h of n"
     prose = _prose(HTML / "notebooks" / "scorecard.html")
     m = re.search(r"of the (\d+) tests hold", prose)
     assert m and int(m.group(1)) == tests
@@ -140,3 +140,104 @@ def test_the_global_page_shows_the_analysis_at_every_tooth():
     assert len(rows) == 1 + 2 * 8, "a header and a row per tooth for each input set"
     for csv in ("global-teeth.csv", "global-teeth-indices.csv"):
         assert re.search(rf'href="[^"]*{re.escape(csv)}"', section), csv
+
+
+# ------------------------------------------------------------------ issue 17, item 6:
+# what a reader found on the sensitivity, global and recruitment pages
+def _page_text(name: str) -> str:
+    return (HTML / "notebooks" / f"{name}.html").read_text("utf-8")
+
+
+#: A count of one beside a plural noun ("1 cells pass"), on any page.
+ONE_PLURAL = re.compile(r"(?<![\d.,])1 (cells|inputs|recruitments|maxima|teeth|pairs|outputs|"
+                        r"muscles|rows|forces)\b")
+
+
+@needs_html
+def test_no_page_counts_one_in_the_plural():
+    found = [f"{page.name}: {m.group(0)}" for page in PAGES
+             for m in ONE_PLURAL.finditer(_prose(page) + " ".join(_captions(page)))]
+    assert not found, found
+
+
+@needs_html
+def test_the_global_page_opens_with_its_own_words_and_cites_the_paper():
+    prose = _prose(HTML / "notebooks" / "global.html")
+    opening = prose[:prose.find("Morris's screening")]
+    assert "was out computational" not in opening and "was out of" not in opening
+    assert "multifactorial" in opening
+    assert "Sellers and Crompton, 2004" in opening, "the paper cited in the opening"
+
+
+@needs_html
+def test_table_s4_is_shown_not_folded():
+    page = _page_text("sensitivity")
+    at = page.find('id="tbl-sens-tmj-left"')
+    assert at > 0, "Table S4 on the page"
+    before = page[:at]
+    # not inside an unclosed <details> (a dropdown) when the table starts
+    assert before.count("<details") == before.count("</details>"), "Table S4 is in a dropdown"
+
+
+@needs_html
+def test_the_food_stiffness_row_is_set_aside_consistently():
+    prose = _prose(HTML / "notebooks" / "sensitivity.html")
+    start = prose.find("With food stiffness set aside")
+    assert start >= 0
+    rest = prose[start:]
+    m = re.search(r"cells it marks that the paper does not, outside the food-stiffness row: (.*?)"
+                  r"(?:; and, in the food-stiffness row|; cells the paper marks)", rest)
+    assert m, rest[:400]
+    assert "food stiffness" not in m.group(1), m.group(1)
+
+
+@needs_html
+def test_fig_s1_caption_says_which_rows_stay_within_the_tolerance():
+    cap = next(c for c in _captions(HTML / "notebooks" / "sensitivity.html")
+               if c.startswith("Fig. S1."))
+    assert "a few newtons" not in cap
+    assert re.search(r"(Every row|No row|Only .+) .*within \d+ N", cap), cap
+
+
+@needs_html
+def test_fig_g4_caption_says_only_resolved_pairs_are_coloured():
+    cap = next(c for c in _captions(HTML / "notebooks" / "global.html")
+               if c.startswith("Fig. G4."))
+    assert "Only those pairs are coloured" in cap and "grey" in cap, cap
+
+
+def _table_after(page: str, anchor: str) -> str:
+    """The HTML of the table a ``{glue:figure}`` named ``anchor`` holds."""
+    at = page.find(f'id="{anchor}"')
+    assert at > 0, anchor
+    start = page.rfind("<table", 0, at)
+    if start < page.rfind("</table>", 0, at):
+        start = page.find("<table", at)
+    return page[start:page.find("</table>", start)]
+
+
+def _min_width_px(table: str) -> float:
+    """The narrowest a browser can lay ``table`` out: per column, its longest unbreakable
+    word (cells break at plain spaces only) at about 7.5 px a character, plus the cell's
+    padding (about 24 px)."""
+    def words(cell: str) -> list[str]:
+        text = htmllib.unescape(re.sub(r"<[^>]+>", "", cell)).strip()
+        return text.split(" ") or [""]
+
+    rows = [re.findall(r"<t[hd][^>]*>(.*?)</t[hd]>", r, flags=re.S)
+            for r in re.findall(r"<tr[^>]*>(.*?)</tr>", table, flags=re.S)]
+    columns = zip(*[r for r in rows if r], strict=False)
+    return sum(max(len(w) for cell in col for w in words(cell)) * 7.5 + 24 for col in columns)
+
+
+#: The text column of a page at a 1300 px window (measured on a screenshot).
+TEXT_COLUMN_PX = 690
+
+
+@needs_html
+def test_table_a2_fits_the_page():
+    """Table A2 fits the text column at 1300 px (it did not: its "Ratio" column was cut
+    off at the right)."""
+    table = _table_after(_page_text("recruitment"), "tbl-recruitment-tooth")
+    assert "Ratio" in table
+    assert _min_width_px(table) <= TEXT_COLUMN_PX, _min_width_px(table)
