@@ -106,7 +106,7 @@ def test_several_damaged_chunks_are_one_note(clean, params, tmp_path, capsys):
 
 def test_chunks_and_checksums_are_reproducible(tmp_path):
     """Two runs writing the same chunk leave the same bytes, in whichever order."""
-    arrays = {"a": np.arange(12.0).reshape(3, 4), "b": np.array([1, 2, 3])}
+    arrays = {"a": np.arange(12.0).reshape(3, 4), "b": np.array([1.0, 2, 3])}
     one = RunStore(tmp_path / "one", "t", {"x": 1})
     two = RunStore(tmp_path / "two", "t", {"x": 1})
     one.save(0, arrays)

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from jawlab.experiments.execute import LocalExecutor
-from jawlab.experiments.store import RunStore, default_root
+from jawlab.experiments.store import Field, RunStore, default_root, pose_bound, spring_force_bound
 from jawlab.model.directions import DIRECTIONS, LOCATIONS, directional
 from jawlab.model.params import JawParams, validate
 from jawlab.model.patterns import activations
@@ -124,7 +124,13 @@ def solve_cases(
         "ncases": len(docs),
         "teeth": sorted({t for _, t in docs}),
     }
-    store = RunStore(store_root or default_root(), kind, identity)
+    # What a chunk of results is: checked by the store on saving and reading.
+    n = len(activations())
+    force = spring_force_bound(max(max(p.tmj_stiffness, p.food_stiffness) for p, _ in cases))
+    pose = pose_bound(max(np.abs(p.centre_of_mass).max() for p, _ in cases))
+    fields = {**{f: Field((n, 3), force) for f in FORCE_FIELDS}, "qpos": Field((n, 7), pose)}
+    store = RunStore(store_root or default_root(), kind, identity, fields=fields,
+                     rows=[len(c) for c in chunks])
     stats = RunStats(path=store.path)
     done = store.completed()
     todo = [i for i in range(len(chunks)) if i not in done]

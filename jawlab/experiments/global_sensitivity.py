@@ -37,7 +37,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from jawlab.experiments.store import RunStore, default_root
+from jawlab.experiments.store import (
+    Field,
+    RunStore,
+    default_root,
+    inputs_digest,
+    spring_force_bound,
+)
 from jawlab.model.directions import DIRECTIONS, HEADLINE, LOCATIONS, ST_CONF_LIMIT
 from jawlab.model.inputs import Factor, select_factors
 from jawlab.model.params import CM, JawParams, validate
@@ -182,7 +188,13 @@ def evaluate(base: JawParams, tooth: str, X: np.ndarray, *, factors: Sequence[Fa
     executor = executor or LocalExecutor(1)
     threads = 1 if getattr(executor, "workers", 1) > 1 else None
     chunks = [packed[i : i + chunk_rows] for i in range(0, len(packed), chunk_rows)]
-    store = _run_store(base, tooth, X, identity, store_root, chunk_rows)
+    from jawlab.solvers.kernel import LAYOUT
+
+    springs = np.hstack([packed[:, LAYOUT[k]] for k in ("tmj.stiffness", "food.stiffness")])
+    stiffest = float(springs.max(initial=0.0))
+    store = _run_store(base, tooth, X, identity, store_root, chunk_rows,
+                       fields={"peaks": Field((3, 5), spring_force_bound(stiffest))},
+                       rows=[len(c) for c in chunks])
     done = store.completed()
     todo = [i for i in range(len(chunks)) if i not in done]
 
@@ -197,10 +209,10 @@ def evaluate(base: JawParams, tooth: str, X: np.ndarray, *, factors: Sequence[Fa
 
 
 def _run_store(base: JawParams, tooth: str, X: np.ndarray, identity: dict | None,
-               store_root, chunk_rows: int = CHUNK_ROWS) -> RunStore:
+               store_root, chunk_rows: int = CHUNK_ROWS, **layout) -> RunStore:
     ident = {"tooth": tooth, "params": base.canonical_json(), "chunk_rows": chunk_rows,
              "samples_sha256": _sha(X), **(identity or {})}
-    return RunStore(store_root or default_root(), "global", ident)
+    return RunStore(store_root or default_root(), "global", ident, **layout)
 
 
 def _sha(X: np.ndarray) -> str:
@@ -340,7 +352,8 @@ def run(method: str, base: JawParams, *, tooth: str = "M1", n: int, seed: int,
     store = _run_store(base, tooth, X, identity, store_root)
     analysis = f"conf{CONF_LEVEL}-resamples{RESAMPLES[method]}"
     names = {"indices": f"indices-{analysis}.csv", "s2": f"indices_s2-{analysis}.csv"}
-    found = {key: store.read_file(names[key])  # None if missing or damaged
+    bound = inputs_digest(np.asarray(Y, dtype=np.float64))  # the tables are read back only for these outputs
+    found = {key: store.read_file(names[key], inputs=bound)  # None if missing or damaged
              for key in (("indices", "s2") if second_order else ("indices",))}
     if all(data is not None for data in found.values()):
         table = pd.read_csv(io.BytesIO(found["indices"]))
@@ -350,7 +363,7 @@ def run(method: str, base: JawParams, *, tooth: str = "M1", n: int, seed: int,
         for key, frame in (("s2", s2), ("indices", table)):
             if frame is not None:
                 store.write_file(names[key], frame.to_csv(index=False, float_format="%.17g")
-                                 .encode())
+                                 .encode(), inputs=bound)
     return GlobalResult(method, spec, X, Y, table, s2)
 
 
@@ -490,12 +503,14 @@ def _analysed(base: JawParams, tooth: str, spec: dict, X: np.ndarray, Y: np.ndar
              "analysis": f"conf{CONF_LEVEL}-resamples{RESAMPLES['sobol']}"}
     store = _run_store(base, tooth, X, ident, store_root)
     name = "indices.csv"
-    found = store.read_file(name)
+    bound = inputs_digest(Y[:, cols])  # read back only for these outputs
+    found = store.read_file(name, inputs=bound)
     if found is not None:
         return pd.read_csv(io.BytesIO(found), keep_default_na=False,
                            dtype={"location": str, "direction": str})
     table = analyze("sobol", spec, X, Y[:, cols], seed=seed, outputs=outputs)[0]
-    store.write_file(name, table.to_csv(index=False, float_format="%.17g").encode())
+    store.write_file(name, table.to_csv(index=False, float_format="%.17g").encode(),
+                     inputs=bound)
     return table
 
 
