@@ -10,6 +10,7 @@ both, for developers).  Output folders are created only when something is writte
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import os
 import sys
@@ -20,7 +21,7 @@ from jawlab import __version__
 from jawlab.errors import ExecutionError, NotSettledError, ParameterError, UsageError
 from jawlab.experiments.execute import SCHEDULER_ENV
 from jawlab.model.params import JawParams, default_params_text, load_params
-from jawlab.outputs import check_out_dir, make_out_dir
+from jawlab.outputs import OutputSet, write_file
 
 DEBUG_ENV = "JAWLAB_DEBUG"
 
@@ -67,12 +68,7 @@ def _write(text: str, output: str | None) -> None:
     if output is None or output == "-":
         sys.stdout.write(text)
         return
-    path = Path(output)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(text, "utf-8")
-    except OSError as exc:
-        raise UsageError(f"-o {output}: cannot write ({exc.strerror})") from None
+    write_file(text, output, "-o")  # whole or not at all; a failure is one line
 
 
 def _format_frame(frame, fmt: str) -> str:
@@ -198,9 +194,15 @@ def _executor(args: argparse.Namespace):
         raise UsageError(str(exc)) from None
 
 
-def _out_dir(text: str, option: str = "--out") -> Path:
-    """Check an output folder now; :func:`make_out_dir` creates it when writing."""
-    return check_out_dir(text, option)
+_CLAIMED: list[OutputSet] = []  # output folders this command holds; released by main()
+
+
+def _out_dir(text: str, option: str = "--out") -> OutputSet:
+    """Check an output folder and lock it for this run, before any work (a second run
+    into it refuses); its files are written as one set in ``out.writing()``."""
+    out = OutputSet(Path(text), option).claim()
+    _CLAIMED.append(out)
+    return out
 
 
 def _report(message: str, args: argparse.Namespace) -> None:
@@ -220,8 +222,8 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     params = _params(args)
     out = _out_dir(args.output, "-o")
     table = sweep(params, solver=args.solver, executor=_executor(args), store_root=args.cache)
-    make_out_dir(out, "-o")
-    table.to_csv(out / "sweep.csv", index=False, float_format="%.6f")
+    with out.writing():
+        table.to_csv(out.stage("sweep.csv"), index=False, float_format="%.6f")
     _report(f"wrote {out / 'sweep.csv'} ({len(table)} rows)", args)
 
 
@@ -233,9 +235,9 @@ def cmd_contributions(args: argparse.Namespace) -> None:
     out = _out_dir(args.output, "-o")
     table, models = contributions(params, tooth=args.tooth, solver=args.solver,
                                   executor=_executor(args), store_root=args.cache)
-    make_out_dir(out, "-o")
-    table.to_csv(out / "contributions.csv", index=False, float_format="%.6f")
-    models.to_csv(out / "contribution_models.csv", index=False, float_format="%.6f")
+    with out.writing():
+        table.to_csv(out.stage("contributions.csv"), index=False, float_format="%.6f")
+        models.to_csv(out.stage("contribution_models.csv"), index=False, float_format="%.6f")
     _report(f"wrote {out / 'contributions.csv'} and {out / 'contribution_models.csv'}", args)
 
 
@@ -247,8 +249,8 @@ def cmd_stiffness(args: argparse.Namespace) -> None:
     out = _out_dir(args.output, "-o")
     table = stiffness_demo(params, args.tooth, solver=args.solver, executor=_executor(args),
                            store_root=args.cache)
-    make_out_dir(out, "-o")
-    table.to_csv(out / "stiffness.csv", index=False, float_format="%.6f")
+    with out.writing():
+        table.to_csv(out.stage("stiffness.csv"), index=False, float_format="%.6f")
     _report(f"wrote {out / 'stiffness.csv'} ({len(table)} rows)", args)
 
 
@@ -263,7 +265,10 @@ def cmd_sensitivity_oat(args: argparse.Namespace) -> None:
     out = _out_dir(args.out)
     result = oat(params, tooth=args.tooth, solver=args.solver, executor=_executor(args),
                  store_root=args.cache, parameters=groups)
-    path = result.write(make_out_dir(out), with_flags(result.table4()))
+    table4 = with_flags(result.table4())
+    with out.writing():
+        result.write(out.staging, table4)
+    path = out / "table4.csv"
     stats = result.results.stats
     _report(f"wrote {path} and the raw results in {out} "
             f"({len(result.design)} parameter sets x 256 patterns; "
@@ -293,14 +298,14 @@ def _global_teeth(params: JawParams, text: str) -> list[str] | None:
     return _teeth(params, text, "--tooth")
 
 
-def _save_samples(out: Path, tooth: str | None, result) -> None:
+def _save_samples(out: OutputSet, tooth: str | None, result) -> None:
     """``samples.npz`` (``samples-<tooth>.npz`` when several teeth are analysed): the
     sample rows X, their 15 peaks Y, the input and output names."""
     import numpy as np
 
     from jawlab.experiments.global_sensitivity import OUTPUTS
 
-    np.savez_compressed(out / ("samples.npz" if tooth is None else f"samples-{tooth}.npz"),
+    np.savez_compressed(out.stage("samples.npz" if tooth is None else f"samples-{tooth}.npz"),
                         X=result.X, Y=result.Y, names=np.array(result.spec["names"]),
                         outputs=np.array([f"{a}:{b}" for a, b in OUTPUTS]))
 
@@ -331,6 +336,7 @@ def cmd_sensitivity_global(args: argparse.Namespace) -> None:
     executor = _executor(args)
     out = _out_dir(args.out)
     tables: dict[str, list] = {"indices": [], "conv": [], "s2": []}
+    results = {}
     for tooth in teeth or [args.tooth]:
         result = gsa.run(args.method, params, tooth=tooth, n=n, seed=args.seed,
                          second_order=second, inputs=factors, solver=args.solver,
@@ -344,15 +350,18 @@ def cmd_sensitivity_global(args: argparse.Namespace) -> None:
         for key, frame in frames.items():
             if frame is not None:
                 tables[key].append(frame if teeth is None else _with_tooth(frame, tooth))
-        make_out_dir(out)
-        _save_samples(out, None if teeth is None else tooth, result)
+        results[tooth] = result
         if teeth is not None:
             _report(f"{tooth}: {len(result.X):,} parameter sets x 256 patterns", args)
     name = f"{args.method}.csv"
-    for key, file in (("indices", name), ("conv", "convergence.csv"), ("s2", "sobol_s2.csv")):
-        if tables[key]:
-            pd.concat(tables[key], ignore_index=True).to_csv(out / file, index=False,
-                                                             float_format="%.6g")
+    with out.writing():  # the samples and tables of every tooth, as one set
+        for tooth, r in results.items():
+            _save_samples(out, None if teeth is None else tooth, r)
+        for key, file in (("indices", name), ("conv", "convergence.csv"),
+                          ("s2", "sobol_s2.csv")):
+            if tables[key]:
+                pd.concat(tables[key], ignore_index=True).to_csv(
+                    out.stage(file), index=False, float_format="%.6g")
     where = "" if teeth is None else f" at {len(teeth)} teeth"
     _report(f"wrote {out / name} ({len(result.X)} parameter sets x 256 patterns{where}, "
             f"{len(factors)} inputs)", args)
@@ -392,15 +401,15 @@ def _sobol_auto(args: argparse.Namespace, params: JawParams, teeth: list[str] | 
                                    inputs=factors, n_start=n_start, n_max=n_max,
                                    solver=args.solver, executor=executor,
                                    store_root=args.cache, on_tooth=progress)
-    make_out_dir(out)
-    rule.indices.to_csv(out / "sobol.csv", index=False, float_format="%.6g")
-    rule.teeth[["tooth", "n", "converged", "worst_ST_conf", "worst_location",
-                "worst_direction", "limit", "rows"]].to_csv(out / "teeth.csv", index=False,
-                                                           float_format="%.6g")
-    rule.trail.drop(columns="seconds").to_csv(out / "trail.csv", index=False,
-                                              float_format="%.6g")
-    for tooth, r in rule.results.items():
-        _save_samples(out, None if teeth is None else tooth, r)
+    with out.writing():
+        rule.indices.to_csv(out.stage("sobol.csv"), index=False, float_format="%.6g")
+        rule.teeth[["tooth", "n", "converged", "worst_ST_conf", "worst_location",
+                    "worst_direction", "limit", "rows"]].to_csv(
+            out.stage("teeth.csv"), index=False, float_format="%.6g")
+        rule.trail.drop(columns="seconds").to_csv(out.stage("trail.csv"), index=False,
+                                                  float_format="%.6g")
+        for tooth, r in rule.results.items():
+            _save_samples(out, None if teeth is None else tooth, r)
     missed = [t for t, r in rule.results.items() if not r.converged]
     _report(f"wrote {out / 'sobol.csv'} and {out / 'teeth.csv'} ({len(rule.results)} teeth, "
             f"{len(factors)} inputs, headline outputs)"
@@ -453,8 +462,8 @@ def cmd_optimize_maxforce(args: argparse.Namespace) -> None:
     else:
         params.tooth(args.tooth)
         table = max_forces(params, args.tooth, solver=args.solver)
-    make_out_dir(out)
-    table.to_csv(out / "maxforce.csv", index=False, float_format="%.6f")
+    with out.writing():
+        table.to_csv(out.stage("maxforce.csv"), index=False, float_format="%.6f")
     _report(f"wrote {out / 'maxforce.csv'} (largest vertex gap {table.gap_N.max():.3f} N)", args)
 
 
@@ -468,8 +477,8 @@ def cmd_optimize_recruit(args: argparse.Namespace) -> None:
     out = _out_dir(args.out)
     table = recruit(params, args.tooth, target, criterion=args.criterion, solver=args.solver,
                     free=free)
-    make_out_dir(out)
-    table.to_csv(out / "recruit.csv", index=False, float_format="%.6f")
+    with out.writing():
+        table.to_csv(out.stage("recruit.csv"), index=False, float_format="%.6f")
     _report(f"wrote {out / 'recruit.csv'} ({args.criterion} {table.objective[0]:.4f})", args)
 
 
@@ -482,8 +491,8 @@ def cmd_optimize_bites(args: argparse.Namespace) -> None:
     out = _out_dir(args.out)
     table = occlusal_recruitment(params, teeth, fractions=fractions, solver=args.solver,
                                  progress=not args.quiet)
-    make_out_dir(out)
-    table.to_csv(out / "bites.csv", index=False, float_format="%.6f")
+    with out.writing():
+        table.to_csv(out.stage("bites.csv"), index=False, float_format="%.6f")
     missed = int((~table.reached).sum())
     _report(f"wrote {out / 'bites.csv'} ({len(table) - missed} of {len(table)} bites "
             "recruited" + (f"; {missed} out of reach, each with its reach_N)" if missed
@@ -504,10 +513,10 @@ def cmd_optimize_oat(args: argparse.Namespace) -> None:
     rows = recruitment_oat(params, args.tooth, target_N=[0.0, fraction * largest, 0.0],
                            criterion=args.criterion, bite=args.bite, solver=args.solver,
                            parameters=groups, progress=not args.quiet)
-    make_out_dir(out)
-    rows.to_csv(out / "recruit_oat.csv", index=False, float_format="%.6f")
-    recruitment_oat_table(rows).to_csv(out / "recruit_table4.csv", index=False,
-                                       float_format="%.6f")
+    table4 = recruitment_oat_table(rows)
+    with out.writing():
+        rows.to_csv(out.stage("recruit_oat.csv"), index=False, float_format="%.6f")
+        table4.to_csv(out.stage("recruit_table4.csv"), index=False, float_format="%.6f")
     _report(f"wrote {out / 'recruit_table4.csv'} ({len(rows)} parameter sets, "
             f"{int((~rows.reached).sum())} out of reach)", args)
 
@@ -735,6 +744,41 @@ def _terminate(signum, frame):
     raise KeyboardInterrupt
 
 
+#: File-system errors that a path the user gave explains (bad input, exit 2).
+_USER_PATH_ERRNOS = {errno.ENAMETOOLONG, errno.ENOENT, errno.ENOTDIR, errno.EISDIR,
+                     errno.ELOOP, errno.EACCES, errno.EPERM, errno.EROFS}
+
+
+def _named_paths(args: argparse.Namespace) -> list[tuple[str, str]]:
+    """(option, path) of every path-like value on the command line."""
+    named = []
+    for dest, value in vars(args).items():
+        if isinstance(value, str) and value and dest not in ("func", "command"):
+            named.append((f"--{dest.replace('_', '-')}", value))
+    return named
+
+
+def _os_error(exc: OSError, args: argparse.Namespace) -> tuple[int, str]:
+    """An OSError as (exit status, one line): 2 naming the option when a path the user
+    gave explains it (a name too long, a missing folder, no permission there), else 1."""
+    reason = exc.strerror or _one_line(exc)
+    where = str(exc.filename) if exc.filename else ""
+    if where and exc.errno in _USER_PATH_ERRNOS:
+        target = os.path.abspath(where)
+        for option, value in _named_paths(args):
+            given = os.path.abspath(value)
+            if target == given or target.startswith(given.rstrip(os.sep) + os.sep):
+                return 2, f"jawlab: error: {option} {value}: {reason}"
+        if exc.errno == errno.ENAMETOOLONG:
+            return 2, f"jawlab: error: {where}: {reason}; give a shorter path"
+    hint = {errno.ENOSPC: "; free some space and run again",
+            errno.EDQUOT: "; free some space and run again",
+            errno.EMFILE: "; raise the open-file limit (ulimit -n) and run again",
+            errno.ENOMEM: "; close other programs or run a smaller analysis"}
+    return 1, (f"jawlab: failed: {where + ': ' if where else ''}{reason}"
+               f"{hint.get(exc.errno, '')}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     import signal
 
@@ -768,6 +812,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         except OSError:
             pass
         return 0
+    except OSError as exc:  # the file system, the network: one line (not "internal error")
+        if debug:
+            raise
+        code, line = _os_error(exc, args)
+        print(line, file=sys.stderr)
+        return code
     except Exception as exc:  # a bug: one line, not a traceback (JAWLAB_DEBUG=1 shows it)
         if debug:
             raise
@@ -775,6 +825,8 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"it; rerun with {DEBUG_ENV}=1 for the traceback)", file=sys.stderr)
         return 1
     finally:
+        while _CLAIMED:  # unlock the output folders (and remove any left empty)
+            _CLAIMED.pop().release()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     return 0
