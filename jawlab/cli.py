@@ -21,7 +21,7 @@ from jawlab import __version__
 from jawlab.errors import ExecutionError, NotSettledError, ParameterError, UsageError
 from jawlab.experiments.execute import SCHEDULER_ENV
 from jawlab.model.params import JawParams, default_params_text, load_params
-from jawlab.outputs import OutputSet, write_file
+from jawlab.outputs import USER_PATH_ERRNOS, OutputSet, write_file
 
 DEBUG_ENV = "JAWLAB_DEBUG"
 
@@ -744,11 +744,6 @@ def _terminate(signum, frame):
     raise KeyboardInterrupt
 
 
-#: File-system errors that a path the user gave explains (bad input, exit 2).
-_USER_PATH_ERRNOS = {errno.ENAMETOOLONG, errno.ENOENT, errno.ENOTDIR, errno.EISDIR,
-                     errno.ELOOP, errno.EACCES, errno.EPERM, errno.EROFS}
-
-
 def _named_paths(args: argparse.Namespace) -> list[tuple[str, str]]:
     """(option, path) of every path-like value on the command line."""
     named = []
@@ -763,7 +758,7 @@ def _os_error(exc: OSError, args: argparse.Namespace) -> tuple[int, str]:
     gave explains it (a name too long, a missing folder, no permission there), else 1."""
     reason = exc.strerror or _one_line(exc)
     where = str(exc.filename) if exc.filename else ""
-    if where and exc.errno in _USER_PATH_ERRNOS:
+    if where and exc.errno in USER_PATH_ERRNOS:
         target = os.path.abspath(where)
         for option, value in _named_paths(args):
             given = os.path.abspath(value)

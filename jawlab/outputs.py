@@ -43,17 +43,24 @@ def _note(message: str) -> None:
     print(f"jawlab: note: {message}", file=sys.stderr, flush=True)
 
 
+#: File-system errors that the path the user gave explains (bad input, exit 2); the others
+#: (a full disk, an I/O error) are failures (exit 1).
+USER_PATH_ERRNOS = frozenset({errno.ENAMETOOLONG, errno.ENOENT, errno.ENOTDIR, errno.EISDIR,
+                              errno.ELOOP, errno.EACCES, errno.EPERM, errno.EROFS})
+
+
 def write_error(exc: OSError, target: Path | str, option: str | None = None,
                 what: str = "") -> Exception:
-    """The one-line error for ``exc`` raised writing ``target``: bad input (a name too
-    long, naming the option) or a failure (a full disk, no permission ...)."""
+    """The one-line error for ``exc`` raised writing ``target``: bad input naming the
+    option (a name too long, no such folder, no permission) or a failure (a full disk)."""
     reason = exc.strerror or str(exc)
     if exc.errno == errno.ENAMETOOLONG:
         return UsageError(f"{option + ' ' if option else ''}{target}: name too long "
                           f"({reason}); give a shorter path")
+    if exc.errno in USER_PATH_ERRNOS and option:
+        return UsageError(f"{option} {target}: cannot write there ({reason})")
     hint = {errno.ENOSPC: "; free some space or write elsewhere",
-            errno.EDQUOT: "; free some space or write elsewhere",
-            errno.EROFS: "; write elsewhere", errno.EACCES: "; write elsewhere"}
+            errno.EDQUOT: "; free some space or write elsewhere"}
     return ExecutionError(f"cannot write {target} ({reason}){what}"
                           f"{hint.get(exc.errno, '')}")
 
