@@ -173,6 +173,10 @@ def _add_execution_options(p: argparse.ArgumentParser, *, solver: str | None = N
     p.add_argument("--worker-wait", metavar="SECONDS", type=float, default=None,
                    help="with --scheduler: fail if the cluster has no workers for this long "
                    "(default: $JAWLAB_WORKER_WAIT, else 60)")
+    p.add_argument("--connect-timeout", metavar="SECONDS", type=float, default=None,
+                   help="with --scheduler: fail if the scheduler does not answer (or, lost "
+                   "mid-run, does not come back) within this long (default: "
+                   "$JAWLAB_CONNECT_TIMEOUT, else 10)")
     p.add_argument("--cache", metavar="DIR", default=None,
                    help="results store (default: $JAWLAB_CACHE or .jawlab-cache)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
@@ -183,13 +187,14 @@ def _executor(args: argparse.Namespace):
 
     if args.workers is not None and args.workers < 1:
         raise UsageError("--workers must be at least 1")
-    scheduler = args.scheduler or os.environ.get(SCHEDULER_ENV)
+    scheduler = args.scheduler or os.environ.get(SCHEDULER_ENV, "").strip()
     if args.solver == "kernel" and args.workers is None and not scheduler:
         # The compiled kernel is parallel over all cores already: one process by default.
         return LocalExecutor(1, quiet=args.quiet)
     try:
         return make_executor(args.workers, args.scheduler, quiet=args.quiet,
-                             worker_wait=getattr(args, "worker_wait", None))
+                             worker_wait=getattr(args, "worker_wait", None),
+                             connect_timeout=getattr(args, "connect_timeout", None))
     except ValueError as exc:
         raise UsageError(str(exc)) from None
 

@@ -13,8 +13,11 @@ to the calling process, which stores them, so workers need no shared disk.
   SLURM.  Tasks from a lost worker are rescheduled by dask; a task that raises is
   retried ``retries`` times.  An address with a scheme dask does not know is bad
   input (:class:`ValueError`, before connecting); a refused connection fails at once;
-  a cluster with no workers fails after ``worker_wait`` seconds
-  (``--worker-wait`` / ``$JAWLAB_WORKER_WAIT``, default 60).
+  an address that accepts connections but sends no dask handshake (an HTTP server, a
+  silent socket) fails after ``timeout`` seconds (``--connect-timeout`` /
+  ``$JAWLAB_CONNECT_TIMEOUT``, default 10), and so does a scheduler lost mid-run (every
+  chunk finished before is kept in the store); a cluster with no workers fails after
+  ``worker_wait`` seconds (``--worker-wait`` / ``$JAWLAB_WORKER_WAIT``, default 60).
 
 Pick one with :func:`make_executor` (``--workers`` / ``--scheduler`` /
 ``$JAWLAB_SCHEDULER``).
@@ -27,6 +30,7 @@ import multiprocessing
 import os
 import signal
 import socket
+import struct
 import sys
 import threading
 import time
@@ -43,6 +47,11 @@ OnResult = Callable[[int, Any], None]
 SCHEDULER_ENV = "JAWLAB_SCHEDULER"
 WORKER_WAIT_ENV = "JAWLAB_WORKER_WAIT"
 DEFAULT_WORKER_WAIT = 60.0
+CONNECT_TIMEOUT_ENV = "JAWLAB_CONNECT_TIMEOUT"
+#: s; how long a scheduler may take to answer (and a lost one to come back).
+DEFAULT_CONNECT_TIMEOUT = 10.0
+#: Largest first dask message (its handshake) in bytes; more is not a dask scheduler.
+_MAX_HANDSHAKE = 1 << 24
 _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 _WATCH_INTERVAL = 0.5  # seconds between a worker's checks that its parent is alive
 
@@ -184,20 +193,24 @@ class LocalExecutor:
 class DaskExecutor:
     """The same tasks on a running dask.distributed scheduler at ``address``.
 
-    ``address`` is checked at once (an unknown scheme is a :class:`ValueError`).
-    ``timeout`` bounds connecting to a scheduler that does not answer; one that refuses
-    the connection fails at once.  If the cluster has no workers for ``worker_wait``
-    seconds (at the start or after losing them all) the run fails, rather than waiting
-    forever.
+    ``address`` is checked at once (an unknown scheme is a :class:`ValueError`;
+    ``option`` names where it came from in the message).  ``timeout`` bounds connecting
+    to a scheduler that does not answer, and how long a lost one may take to come back;
+    one that refuses the connection fails at once.  If the cluster has no workers for
+    ``worker_wait`` seconds (at the start or after losing them all) the run fails,
+    rather than waiting forever.
     """
 
     def __init__(self, address: str, *, quiet: bool = False, retries: int = 3,
-                 timeout: float = 20.0, worker_wait: float = DEFAULT_WORKER_WAIT):
+                 timeout: float = DEFAULT_CONNECT_TIMEOUT,
+                 worker_wait: float = DEFAULT_WORKER_WAIT, option: str = "--scheduler"):
         self.address = address
-        self.scheme, self.location = _check_address(address)
+        self.scheme, self.location = _check_address(address, option)
         self.quiet = quiet
         self.retries = retries
-        self.timeout = timeout
+        if not timeout > 0:
+            raise ValueError(f"--connect-timeout: give a positive number of seconds, got {timeout}")
+        self.timeout = float(timeout)
         if not worker_wait > 0:
             raise ValueError(f"--worker-wait: give a positive number of seconds, got {worker_wait}")
         self.worker_wait = float(worker_wait)
@@ -211,14 +224,26 @@ class DaskExecutor:
         self._probe()
         try:
             client = Client(self.address, timeout=self.timeout, set_as_default=False)
-        except (OSError, TimeoutError) as exc:
-            raise ExecutionError(f"cannot reach the dask scheduler at {self.address}: {exc}") from None
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ExecutionError(
+                f"cannot reach the dask scheduler at {self.address} within {self.timeout:g} s "
+                f"({_one_line(exc)}); check the address, or wait longer with "
+                f"--connect-timeout / ${CONNECT_TIMEOUT_ENV}") from None
         try:
             futures = client.map(fn, list(tasks), pure=False, retries=self.retries)
             with _progress(len(futures), desc, self.quiet) as bar:
                 self._collect(client, futures, on_result, bar)
         finally:
-            client.close()
+            try:
+                client.close(timeout=min(self.timeout, 5.0))
+            except Exception:  # a scheduler already gone: nothing to close politely
+                pass
+
+    def _lost(self, done: int, total: int) -> ExecutionError:
+        return ExecutionError(
+            f"lost the dask scheduler at {self.address} mid-run ({done} of {total} chunks "
+            "finished and kept in the results store); restart it (or drop --scheduler) and "
+            "run again to resume")
 
     def _collect(self, client, futures: list, on_result: OnResult, bar) -> None:
         """Hand each result to ``on_result`` as it arrives; fail if the cluster has had no
@@ -229,10 +254,16 @@ class DaskExecutor:
         results = as_completed(futures, with_results=True, loop=client.loop)
         poll = min(1.0, self.worker_wait / 4)
         seen = checked = time.monotonic()  # when the cluster last showed it had workers
+        done = 0
         while not results.is_empty():
             if results.has_ready():
                 for fut, result in results.next_batch(block=False):  # a failed task raises
+                    # A scheduler that dies cancels every future: its "result" is the
+                    # cancellation, never a result to store.
+                    if fut.status != "finished" or isinstance(result, BaseException):
+                        raise self._lost(done, len(futures))
                     on_result(index[fut.key], result)
+                    done += 1
                     bar.update()
                 seen = time.monotonic()
                 continue
@@ -241,14 +272,14 @@ class DaskExecutor:
             if now - checked < poll:
                 continue
             checked = now
+            if client.status in ("closing", "closed"):
+                raise self._lost(done, len(futures))
             try:
                 if client.nthreads():
                     seen = now
                     continue
-            except OSError as exc:
-                raise ExecutionError(
-                    f"lost the connection to the dask scheduler at {self.address}: {exc}"
-                ) from None
+            except Exception:  # the connection is gone (CommClosedError, cancelled ...)
+                raise self._lost(done, len(futures)) from None
             if now - seen >= self.worker_wait:
                 left = results.count()
                 raise ExecutionError(
@@ -272,8 +303,9 @@ class DaskExecutor:
         hint = ("is 'dask scheduler' running there? check the address and port, or drop "
                 "--scheduler (and $JAWLAB_SCHEDULER) to run on local processes")
         try:
-            with socket.create_connection((host, port), timeout=min(self.timeout, 5.0)):
-                pass
+            with socket.create_connection((host, port), timeout=min(self.timeout, 5.0)) as sock:
+                if self.scheme == "tcp":
+                    self._handshake(sock)
         except ConnectionRefusedError:
             raise ExecutionError(
                 f"the dask scheduler at {self.address} refused the connection; {hint}") from None
@@ -288,24 +320,68 @@ class DaskExecutor:
                 f"cannot reach the dask scheduler at {self.address} ({exc.strerror}); {hint}"
             ) from None
 
+    def _handshake(self, sock: socket.socket) -> None:
+        """A dask scheduler speaks first: the length of its handshake message (8 bytes,
+        little-endian).  Silence for ``timeout`` seconds, a closed connection, or bytes
+        that are no such length (an HTTP or SSH server) mean it is no dask scheduler."""
+        what = (f"check the address (is 'dask scheduler' listening on that port?), or wait "
+                f"longer with --connect-timeout / ${CONNECT_TIMEOUT_ENV}")
+        sock.settimeout(self.timeout)
+        head = b""
+        try:
+            while len(head) < 8:
+                part = sock.recv(8 - len(head))
+                if not part:
+                    raise ExecutionError(
+                        f"{self.address} closed the connection without a dask handshake: "
+                        f"not a dask scheduler; {what}")
+                head += part
+        except TimeoutError:
+            raise ExecutionError(
+                f"no dask scheduler answered at {self.address} within {self.timeout:g} s "
+                f"(something accepts connections there but sends no dask handshake); {what}"
+            ) from None
+        (length,) = struct.unpack("<Q", head)
+        if not 0 < length <= _MAX_HANDSHAKE:
+            raise ExecutionError(f"{self.address} answered, but not as a dask scheduler; {what}")
 
-def _check_address(address: str) -> tuple[str, str]:
-    """(scheme, location) of a scheduler address; :class:`ValueError` if dask cannot use it."""
-    from distributed.comm.addressing import parse_address
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def _check_address(address: str, option: str = "--scheduler") -> tuple[str, str]:
+    """(scheme, location) of a scheduler address; :class:`ValueError` naming ``option`` if
+    dask cannot use it.  Without a scheme the address must be HOST:PORT (a lone word is
+    a typo far more often than a host name)."""
+    from distributed.comm.addressing import parse_address, parse_host_port
     from distributed.comm.registry import backends, get_backend
 
+    example = "e.g. tcp://10.0.0.5:8786"
+    if not address.strip() or any(c.isspace() for c in address):
+        raise ValueError(f"{option} {address!r}: not a dask address, {example}")
     try:
         scheme, location = parse_address(address)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"--scheduler {address}: not a dask address ({exc})") from None
+        raise ValueError(f"{option} {address}: not a dask address ({exc}), {example}") from None
     try:
         get_backend(scheme)
     except ValueError:
         raise ValueError(
-            f"--scheduler {address}: unknown scheme {scheme!r} (dask knows "
-            f"{', '.join(sorted(backends))}), e.g. tcp://10.0.0.5:8786") from None
-    if not location:
-        raise ValueError(f"--scheduler {address}: no host given, e.g. tcp://10.0.0.5:8786")
+            f"{option} {address}: unknown scheme {scheme!r} (dask knows "
+            f"{', '.join(sorted(backends))}), {example}") from None
+    if not location.strip(":/[]"):
+        raise ValueError(f"{option} {address}: no host given, {example}")
+    if scheme in ("tcp", "tls", "ws", "wss"):
+        try:
+            host, port = parse_host_port(location.split("/", 1)[0])
+        except (TypeError, ValueError):
+            host, port = "", None
+        if "://" not in address and port is None:
+            raise ValueError(f"{option} {address}: not a dask address (give "
+                             f"scheme://host:port), {example}")
+        if not host or (port is not None and not 0 < int(port) < 65536):
+            raise ValueError(f"{option} {address}: not a host and port, {example}")
     return scheme, location
 
 
@@ -323,18 +399,40 @@ def worker_wait_default() -> float:
     return value
 
 
+def connect_timeout_default() -> float:
+    """``$JAWLAB_CONNECT_TIMEOUT`` seconds if set, else 10."""
+    text = os.environ.get(CONNECT_TIMEOUT_ENV, "").strip()
+    if not text:
+        return DEFAULT_CONNECT_TIMEOUT
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0 < value < 1e6:
+        raise ValueError(f"${CONNECT_TIMEOUT_ENV}: give a positive number of seconds, got "
+                         f"{text!r}")
+    return value
+
+
 def make_executor(workers: int | None = None, scheduler: str | None = None, *,
                   quiet: bool = False, worker_wait: float | None = None,
-                  ) -> LocalExecutor | DaskExecutor:
+                  connect_timeout: float | None = None) -> LocalExecutor | DaskExecutor:
     """``scheduler`` (or ``$JAWLAB_SCHEDULER``) selects a dask cluster; else local processes.
 
-    ``worker_wait`` (default ``$JAWLAB_WORKER_WAIT``, else 60 s): how long a cluster may
-    have no workers before the run fails.  Bad input raises :class:`ValueError`.
+    ``workers`` given with ``scheduler`` is bad input; given with ``$JAWLAB_SCHEDULER``
+    set, the command line wins (local processes).  ``worker_wait`` (default
+    ``$JAWLAB_WORKER_WAIT``, else 60 s): how long a cluster may have no workers before
+    the run fails; ``connect_timeout`` (default ``$JAWLAB_CONNECT_TIMEOUT``, else 10 s):
+    how long a scheduler may take to answer.  Bad input raises :class:`ValueError`.
     """
-    scheduler = scheduler or os.environ.get(SCHEDULER_ENV) or None
+    option = "--scheduler"
+    if not scheduler and workers is None and os.environ.get(SCHEDULER_ENV, "").strip():
+        scheduler, option = os.environ[SCHEDULER_ENV].strip(), f"${SCHEDULER_ENV}"
     if scheduler:
         if workers is not None:
             raise ValueError("give --workers or --scheduler, not both")
         wait_s = worker_wait_default() if worker_wait is None else worker_wait
-        return DaskExecutor(scheduler, quiet=quiet, worker_wait=wait_s)
+        timeout = connect_timeout_default() if connect_timeout is None else connect_timeout
+        return DaskExecutor(scheduler, quiet=quiet, worker_wait=wait_s, timeout=timeout,
+                            option=option)
     return LocalExecutor(workers, quiet=quiet)

@@ -50,6 +50,8 @@ from jawlab.errors import ExecutionError, UsageError
 
 DEFAULT_ROOT = ".jawlab-cache"
 CHECK_SUFFIX = ".sha256"
+#: Bumped when what a stored file or its record holds changes: older stores are not read.
+STORE_FORMAT = 2
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 
 
@@ -87,7 +89,8 @@ def default_root() -> Path:
 
 def run_key(identity: dict[str, Any]) -> str:
     """Hash of a run's identity (plus the jawlab version): its folder name."""
-    text = json.dumps({**identity, "jawlab": __version__}, sort_keys=True, separators=(",", ":"))
+    text = json.dumps({**identity, "jawlab": __version__, "store": STORE_FORMAT}, sort_keys=True,
+                      separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
