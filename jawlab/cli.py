@@ -182,11 +182,23 @@ def _add_execution_options(p: argparse.ArgumentParser, *, solver: str | None = N
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
 
 
+#: Most local worker processes per core (each holds its own compiled jaws; more only
+#: share the same cores and multiply the memory).
+WORKERS_PER_CORE = 4
+
+
+def _max_workers() -> int:
+    return WORKERS_PER_CORE * (os.cpu_count() or 1)
+
+
 def _executor(args: argparse.Namespace):
     from jawlab.experiments.execute import LocalExecutor, make_executor
 
     if args.workers is not None and args.workers < 1:
         raise UsageError("--workers must be at least 1")
+    if args.workers is not None and args.workers > _max_workers():
+        raise UsageError(f"--workers {args.workers}: at most {_max_workers()} "
+                         f"({WORKERS_PER_CORE} per core, {os.cpu_count()} cores here)")
     scheduler = args.scheduler or os.environ.get(SCHEDULER_ENV, "").strip()
     if args.solver == "kernel" and args.workers is None and not scheduler:
         # The compiled kernel is parallel over all cores already: one process by default.
@@ -295,6 +307,59 @@ def _sobol_n(text: str, option: str) -> int | str:
     return n
 
 
+#: Most equilibria one global analysis may solve without --allow-large: 2^30, about an
+#: hour of the compiled kernel on a few cores (the book's largest, Sobol' N = 8192 at
+#: the eight teeth, is about half of it).
+MAX_EQUILIBRIA = 1 << 30
+#: Bytes per sample row at the peak of a global analysis: the row (inputs), its
+#: packed parameter vector, its 15 outputs, and the sampler's copies (about three).
+_ROW_BYTES_PER_INPUT = 3 * 8
+_ROW_BYTES_FIXED = 8 * (41 + 2 * 15)
+
+
+def _available_memory() -> int | None:
+    """Bytes of memory available to a new analysis (MemAvailable; None if unknown)."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def _bytes(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if n < 1024 or unit == "PiB":
+            return f"{n:.3g} {unit}"
+        n /= 1024
+    return f"{n:.3g} PiB"  # pragma: no cover
+
+
+def _check_size(option: str, rows: int, inputs: int, teeth: int, allow_large: bool) -> None:
+    """Refuse, before anything runs, an analysis of ``rows`` sample rows per tooth that
+    would not fit this machine's memory, or that solves more than
+    :data:`MAX_EQUILIBRIA` without ``--allow-large``."""
+    from jawlab.model.patterns import activations
+
+    equilibria = rows * len(activations()) * teeth
+    memory = rows * (_ROW_BYTES_PER_INPUT * inputs + _ROW_BYTES_FIXED)
+    available = _available_memory()
+    if available is not None and memory > available:
+        raise UsageError(f"{option}: needs about {_bytes(memory)} of memory for "
+                         f"{rows:,} sample rows ({equilibria:.3g} equilibria), more than the "
+                         f"{_bytes(available)} available "
+                         "here; give a smaller value")
+    if equilibria > MAX_EQUILIBRIA and not allow_large:
+        raise UsageError(f"{option}: {equilibria:.3g} equilibria ({rows:,} sample rows x 256 "
+                         f"patterns x {teeth} teeth), more than the cap of {MAX_EQUILIBRIA:.3g}; "
+                         "give a smaller value, or --allow-large to run it anyway")
+
+
 def _global_teeth(params: JawParams, text: str) -> list[str] | None:
     """``--tooth``: one tooth (None: the single-tooth outputs), ``all`` or a list."""
     if text != "all" and "," not in text:
@@ -328,12 +393,19 @@ def cmd_sensitivity_global(args: argparse.Namespace) -> None:
     teeth = _global_teeth(params, args.tooth)
     factors = gsa.factors_for(args.inputs, _ranges(args))  # ParameterError names the input
     second = getattr(args, "second_order", False)
+    d, count = len(factors), len(teeth or [args.tooth])
     if args.method == "morris":
         n = args.r
+        if n >= 2:
+            _check_size(f"--r {n}", n * (d + 1), d, count, args.allow_large)
     else:
         n = _sobol_n(args.n, "--n")
         if n == "auto":
+            n_max = _sobol_n(args.n_max, "--n-max")
+            _check_size(f"--n-max {n_max}", n_max * (d + 2), d, count, args.allow_large)
             return _sobol_auto(args, params, teeth, factors)
+        _check_size(f"--n {n}", n * (2 * d + 2 if second else d + 2), d, count,
+                    args.allow_large)
     try:
         gsa.sample(args.method, gsa.problem(factors), n=n, seed=args.seed, second_order=second)
     except ValueError as exc:
@@ -638,6 +710,10 @@ def _register_global(sens_sub) -> None:
                            help="also the convergence check at N/2 (convergence.csv; its "
                            "samples are the first half of the N-point sequence, not solved "
                            "again)")
+        p.add_argument("--allow-large", action="store_true",
+                       help=f"run an analysis of more than {MAX_EQUILIBRIA:.3g} equilibria "
+                       "(refused otherwise, before it starts; one that cannot fit in memory "
+                       "is refused regardless)")
         p.add_argument("--out", metavar="DIR", required=True,
                        help="output folder (morris.csv or sobol.csv, samples.npz)")
         p.set_defaults(func=cmd_sensitivity_global)

@@ -45,6 +45,12 @@ _VECTORS = {
     "tmj.position": False,
 }
 _MUSCLE_KEYS = {"max_force", "origin", "insertion"}
+#: Largest parameter file read, bytes (the paper's is under 2 KiB; a file this large, or a
+#: device such as /dev/zero, is not a parameter set).
+MAX_PARAMS_BYTES = 1 << 20
+#: Deepest nesting of tables and lists the schema has, the document itself counted: the
+#: document, [muscles], [muscles.masseter], its origin = [x, y, z].
+MAX_PARAMS_DEPTH = 4
 
 
 from jawlab.errors import ParameterError  # noqa: E402  (re-exported: part of this module's API)
@@ -79,10 +85,17 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     parts = key.split(".")
     if any(not p for p in parts):
         raise ParameterError(f"{key}: empty part in dotted key")
+    if len(value) > MAX_PARAMS_BYTES:
+        raise ParameterError(f"{key}: value longer than {MAX_PARAMS_BYTES >> 20} MiB")
     try:
         parsed = tomllib.loads(f"v = {value.strip()}")["v"]
     except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{key}: value {value.strip()!r} is not TOML ({exc})") from None
+        raise ParameterError(f"{key}: value {value.strip()[:80]!r} is not TOML ({exc})") from None
+    except RecursionError:
+        raise ParameterError(f"{key}: value nested too deep") from None
+    if _too_deep(parsed, key, len(parts) + 1):
+        raise ParameterError(f"{key}: value nested too deep (the schema nests at most "
+                             f"{MAX_PARAMS_DEPTH} tables and lists)")
     return parts, parsed
 
 
@@ -191,18 +204,55 @@ def set_dotted(doc: dict[str, Any], dotted: str, value: Any) -> None:
     doc[leaf] = value
 
 
+def _too_deep(value: Any, where: str, depth: int = 1) -> str | None:
+    """The dotted key of the first table or list nested deeper than the schema, if any."""
+    if not isinstance(value, (dict, list)):
+        return None
+    if depth > MAX_PARAMS_DEPTH:
+        return where or "(top)"
+    items = value.items() if isinstance(value, dict) else enumerate(value)
+    for key, child in items:
+        name = f"{where}.{key}" if isinstance(value, dict) else f"{where}[{key}]"
+        found = _too_deep(child, name.lstrip("."), depth + 1)
+        if found:
+            return found
+    return None
+
+
+def _loads(text: str, what: str) -> dict[str, Any]:
+    """TOML ``text`` parsed and checked for depth; ``what`` names it in the messages."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{what}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ParameterError(f"{what}: nested too deep (the schema nests at most "
+                             f"{MAX_PARAMS_DEPTH} tables and lists)") from None
+    deep = _too_deep(doc, "")
+    if deep:
+        raise ParameterError(f"{what}: {deep} is nested too deep (the schema nests at most "
+                             f"{MAX_PARAMS_DEPTH} tables and lists)")
+    return doc
+
+
 def read_params_file(path: str | Path) -> dict[str, Any]:
+    """A parameter file's document; :class:`ParameterError` naming the file if it cannot
+    be read, is larger than :data:`MAX_PARAMS_BYTES` (read no further, so a device
+    never hangs the run), is not UTF-8 TOML, or nests deeper than the schema."""
     path = Path(path)
     try:
-        text = path.read_text("utf-8")
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_PARAMS_BYTES + 1)
     except OSError as exc:
         raise ParameterError(f"--params {path}: cannot read ({exc.strerror})") from None
+    if len(raw) > MAX_PARAMS_BYTES:
+        raise ParameterError(f"--params {path}: larger than {MAX_PARAMS_BYTES >> 20} MiB; "
+                             "not a parameter file (see `jawlab params` for one)")
+    try:
+        text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise ParameterError(f"--params {path}: not a text file (expected TOML, UTF-8)") from None
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"--params {path}: not valid TOML ({exc})") from None
+    return _loads(text, f"--params {path}")
 
 
 def load_params(
