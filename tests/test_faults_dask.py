@@ -104,21 +104,35 @@ def test_the_connect_timeout_option_is_checked(tmp_path, capsys):
     assert code == 2 and "--connect-timeout" in _one_line(capsys.readouterr().err)
 
 
+@pytest.mark.parametrize("via", ["api", "cli"])
 def test_a_scheduler_killed_mid_run_fails_fast_and_keeps_the_finished_chunks(
-        cluster, tmp_path, capsys, params):
-    """Kill the scheduler after a few chunks: exit 1 in one line within 15 s; the store
+        cluster, tmp_path, capsys, params, via):
+    """Kill the scheduler after a few chunks: one line (exit 1) within 15 s; the store
     holds only results; a local rerun resumes and matches a clean run byte for byte."""
+    from jawlab.errors import ExecutionError
     from jawlab.experiments import oat
+    from jawlab.experiments.execute import DaskExecutor
 
     address, _, _ = cluster  # conftest.py: scheduler and two workers, own processes
-    parameters = ("tmj_stiffness", "food_stiffness", "tmj_position")
+    parameters = ("lateral_pterygoid_origin", "medial_pterygoid_insertion", "tmj_position",
+                  "tmj_stiffness", "food_stiffness")
     cache = tmp_path / "cache"
-    result, codes = {}, []
+    outcome = []
 
     def run():
-        codes.append(main(["sensitivity", "oat", "--parameters", ",".join(parameters),
-                           "--scheduler", address, "--cache", str(cache), "--quiet",
-                           "--out", str(tmp_path / "o")]))
+        try:
+            if via == "cli":
+                outcome.append(main(["sensitivity", "oat", "--parameters", ",".join(parameters),
+                                     "--scheduler", address, "--cache", str(cache), "--quiet",
+                                     "--out", str(tmp_path / "o")]))
+            else:
+                oat(params, executor=DaskExecutor(address, quiet=True), parameters=parameters,
+                    store_root=cache, chunk_cases=1)
+                outcome.append("finished")
+        except ExecutionError as exc:
+            outcome.append(exc)
+        except BaseException as exc:  # noqa: BLE001 - reported below
+            outcome.append(exc)
 
     scheduler = _scheduler_pid(address)
     thread = threading.Thread(target=run)
@@ -132,22 +146,27 @@ def test_a_scheduler_killed_mid_run_fails_fast_and_keeps_the_finished_chunks(
     thread.join(timeout=60)
     took = time.monotonic() - killed
     assert not thread.is_alive()
-    line = _one_line(capsys.readouterr().err)
-    assert codes == [1], line
     assert took < 15, took
+    (result,) = outcome
+    if via == "cli":
+        line = _one_line(capsys.readouterr().err)
+        assert result == 1 and "scheduler" in line, line
+    else:
+        assert isinstance(result, ExecutionError), result
+        assert "\n" not in str(result) and address in str(result)
     kept = list(cache.rglob("chunk-*.npz"))
     assert kept
     import numpy as np
     for chunk in kept:  # only results: never a pickled exception
         with np.load(chunk, allow_pickle=False) as npz:
             assert all(npz[k].dtype == np.float64 for k in npz.files)
-    again = oat(params, parameters=parameters, store_root=cache)
-    clean = oat(params, parameters=parameters, store_root=tmp_path / "clean")
+    chunking = {} if via == "cli" else {"chunk_cases": 1}
+    again = oat(params, parameters=parameters, store_root=cache, **chunking)
+    clean = oat(params, parameters=parameters, store_root=tmp_path / "clean", **chunking)
     assert again.results.stats.reused >= 1
     for field in ("food", "tmj_left", "tmj_right", "qpos"):
         assert (getattr(again.results, field).tobytes()
                 == getattr(clean.results, field).tobytes()), field
-    result["done"] = True
 
 
 def _scheduler_pid(address: str) -> int:

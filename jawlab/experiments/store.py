@@ -35,6 +35,7 @@ import hashlib
 import io
 import json
 import os
+import shutil
 import sys
 import tempfile
 import zipfile
@@ -109,14 +110,17 @@ def _atomic_write(path: Path, write) -> None:
 
 
 def _npz_bytes(arrays: Mapping[str, np.ndarray]) -> bytes:
-    """The arrays as an ``.npz`` (what :func:`numpy.savez` writes, never a pickle), with
-    fixed timestamps so that the same arrays always give the same bytes."""
-    out = io.BytesIO()
-    with zipfile.ZipFile(out, "w", zipfile.ZIP_STORED, allowZip64=True) as dst:
-        for name, a in arrays.items():
-            with dst.open(zipfile.ZipInfo(f"{name}.npy", date_time=_ZIP_TIME), "w",
-                          force_zip64=True) as w:
-                np.lib.format.write_array(w, np.asanyarray(a), allow_pickle=False)
+    """What :func:`numpy.savez` writes (with pickles refused), re-packed with fixed
+    timestamps so that the same arrays always give the same bytes."""
+    raw, out = io.BytesIO(), io.BytesIO()
+    np.savez(raw, allow_pickle=False, **arrays)
+    with zipfile.ZipFile(raw) as src, \
+            zipfile.ZipFile(out, "w", zipfile.ZIP_STORED, allowZip64=True) as dst:
+        for info in src.infolist():
+            with src.open(info) as r, \
+                    dst.open(zipfile.ZipInfo(info.filename, date_time=_ZIP_TIME), "w",
+                             force_zip64=True) as w:
+                shutil.copyfileobj(r, w)
     return out.getvalue()
 
 
