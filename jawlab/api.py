@@ -36,7 +36,7 @@ import pandas as pd
 from jawlab.errors import ParameterError
 from jawlab.model.params import JawParams, get_dotted, load_params
 
-__all__ = ["Jaw", "OATAnalysis", "GlobalAnalysis", "executor_for", "max_forces", "morris",
+__all__ = ["Jaw", "OATAnalysis", "GlobalAnalysis", "max_forces", "morris",
            "oat", "recruit", "sobol"]
 
 DEFAULT_SEED = 20040101  # the sampling and bootstrap seed of the book and the CLI
@@ -199,27 +199,11 @@ def _leaf(doc: Mapping[str, Any], dotted: str) -> Any:
 
 
 # ------------------------------------------------------------------ execution
-def executor_for(solver: str, workers: int | None = None, scheduler: str | None = None, *,
-                 quiet: bool = True, worker_wait: float | None = None):
-    """Where the cases are solved: a dask cluster (``scheduler``, or ``$JAWLAB_SCHEDULER``),
-    else ``workers`` local processes; the compiled kernel, parallel over every core by
-    itself, runs in this process unless told otherwise."""
-    from jawlab.errors import UsageError
-    from jawlab.experiments.execute import SCHEDULER_ENV, LocalExecutor, make_executor
-
-    if workers is not None and (isinstance(workers, bool) or workers < 1):
-        raise UsageError("--workers must be at least 1")
-    if solver == "kernel" and workers is None and not (scheduler or
-                                                       os.environ.get(SCHEDULER_ENV)):
-        return LocalExecutor(1, quiet=quiet)
-    try:
-        return make_executor(workers, scheduler, quiet=quiet, worker_wait=worker_wait)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
-
-
 def _executor(solver: str, executor, workers, scheduler):
-    return executor if executor is not None else executor_for(solver, workers, scheduler)
+    from jawlab.experiments.execute import executor_for
+
+    return executor if executor is not None else executor_for(solver, workers, scheduler,
+                                                              quiet=True)
 
 
 # ------------------------------------------------------------------ the analyses

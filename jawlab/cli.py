@@ -19,7 +19,6 @@ from pathlib import Path
 
 from jawlab import __version__
 from jawlab.errors import ExecutionError, NotSettledError, ParameterError, UsageError
-from jawlab.experiments.execute import SCHEDULER_ENV
 from jawlab.model.params import JawParams, default_params_text, load_params
 from jawlab.outputs import USER_PATH_ERRNOS, OutputSet, write_file
 
@@ -182,33 +181,12 @@ def _add_execution_options(p: argparse.ArgumentParser, *, solver: str | None = N
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
 
 
-#: Most local worker processes per core (each holds its own compiled jaws; more only
-#: share the same cores and multiply the memory).
-WORKERS_PER_CORE = 4
-
-
-def _max_workers() -> int:
-    return WORKERS_PER_CORE * (os.cpu_count() or 1)
-
-
 def _executor(args: argparse.Namespace):
-    from jawlab.experiments.execute import LocalExecutor, make_executor
+    from jawlab.experiments.execute import executor_for
 
-    if args.workers is not None and args.workers < 1:
-        raise UsageError("--workers must be at least 1")
-    if args.workers is not None and args.workers > _max_workers():
-        raise UsageError(f"--workers {args.workers}: at most {_max_workers()} "
-                         f"({WORKERS_PER_CORE} per core, {os.cpu_count()} cores here)")
-    scheduler = args.scheduler or os.environ.get(SCHEDULER_ENV, "").strip()
-    if args.solver == "kernel" and args.workers is None and not scheduler:
-        # The compiled kernel is parallel over all cores already: one process by default.
-        return LocalExecutor(1, quiet=args.quiet)
-    try:
-        return make_executor(args.workers, args.scheduler, quiet=args.quiet,
-                             worker_wait=getattr(args, "worker_wait", None),
-                             connect_timeout=getattr(args, "connect_timeout", None))
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
+    return executor_for(args.solver, args.workers, args.scheduler, quiet=args.quiet,
+                        worker_wait=getattr(args, "worker_wait", None),
+                        connect_timeout=getattr(args, "connect_timeout", None))
 
 
 _CLAIMED: list[OutputSet] = []  # output folders this command holds; released by main()

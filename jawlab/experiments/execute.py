@@ -416,6 +416,39 @@ def connect_timeout_default() -> float:
     return value
 
 
+#: Local worker processes allowed per core: more only thrash (each holds a MuJoCo model
+#: and its share of the results).
+WORKERS_PER_CORE = 4
+
+
+def max_workers() -> int:
+    return WORKERS_PER_CORE * (os.cpu_count() or 1)
+
+
+def executor_for(solver: str, workers: int | None = None, scheduler: str | None = None, *,
+                 quiet: bool = False, worker_wait: float | None = None,
+                 connect_timeout: float | None = None) -> LocalExecutor | DaskExecutor:
+    """Where a command's or a script's cases are solved: :func:`make_executor`, except that
+    the compiled kernel, parallel over every core by itself, runs in this process unless
+    workers or a scheduler are asked for.  Bad input raises :class:`UsageError` in the
+    command line's words (``--workers``, ``--scheduler``)."""
+    from jawlab.errors import UsageError
+
+    if workers is not None and (isinstance(workers, bool) or workers < 1):
+        raise UsageError("--workers must be at least 1")
+    if workers is not None and workers > max_workers():
+        raise UsageError(f"--workers {workers}: at most {max_workers()} "
+                         f"({WORKERS_PER_CORE} per core, {os.cpu_count()} cores here)")
+    env_scheduler = os.environ.get(SCHEDULER_ENV, "").strip()
+    if solver == "kernel" and workers is None and not (scheduler or env_scheduler):
+        return LocalExecutor(1, quiet=quiet)
+    try:
+        return make_executor(workers, scheduler, quiet=quiet, worker_wait=worker_wait,
+                             connect_timeout=connect_timeout)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
 def make_executor(workers: int | None = None, scheduler: str | None = None, *,
                   quiet: bool = False, worker_wait: float | None = None,
                   connect_timeout: float | None = None) -> LocalExecutor | DaskExecutor:
