@@ -52,12 +52,21 @@ def _contrasts() -> dict[str, tuple[str, ...]]:
 #: contrast name -> the ``--set`` overrides that make it.
 CONTRASTS: dict[str, tuple[str, ...]] = _contrasts()
 
-#: Notebook parameters that make a page cheaper without changing what its prose claims.
+#: Notebook parameters that make a page cheaper without changing what its prose claims
+#: (that every glued word agrees with the tables beside it): the smallest designs the
+#: pages take, the rule at every tooth stopped at its first N (so its "not met" branch is
+#: exercised too), and the compiled kernel for every page that solves (the same physics as
+#: MuJoCo static to 0.01 N, about a hundred times faster).  A contrast's nine pages then
+#: take about 65 s on a quiet 2-core machine instead of about 100 s (global alone: 27 s
+#: instead of 77 s).
 SMALL: dict[str, dict[str, Any]] = {
-    "global": {"morris_r": 4, "sobol_n": 256, "sobol_s2_n": 64, "rule_n_start": 256,
-               "rule_n_max": 256},
+    "global": {"morris_r": 4, "sobol_n": 128, "sobol_s2_n": 32, "rule_n_start": 64,
+               "rule_n_max": 64},
     "validation": {"kernel_sets": 8, "kernel_dynamic_sets": 2},
 }
+#: The solver of every page's design under a contrast (a page without a ``solver``
+#: parameter is left as it is; the validation page runs every solver whatever it says).
+SOLVER = "kernel"
 
 
 @dataclass
@@ -137,6 +146,7 @@ def _execute(names: list[str], contrast: str) -> None:
         src = ROOT / build.NOTEBOOK_DIR / f"{n}.ipynb"
         declared = build.notebook_parameters(src)
         values = {"overrides": list(CONTRASTS[contrast]),
+                  **({"solver": SOLVER} if "solver" in declared else {}),
                   **{k: v for k, v in SMALL.get(n, {}).items() if k in declared}}
         jobs.append((src, folder / n / f"{n}.ipynb", values))
     build.execute_all(jobs, build.default_workers(len(jobs)),
