@@ -64,6 +64,8 @@ SMALL: dict[str, dict[str, Any]] = {
                "rule_n_max": 64},
     "validation": {"kernel_sets": 8, "kernel_dynamic_sets": 2},
 }
+#: Pages no claim depends on: the build's record, and the API's examples.
+NOT_RERUN = ("provenance", "api")
 #: The solver of every page's design under a contrast (a page without a ``solver``
 #: parameter is left as it is; the validation page runs every solver whatever it says).
 SOLVER = "kernel"
@@ -159,9 +161,13 @@ def rerun_page(name: str, contrast: str) -> Page:
     """``name`` (a notebook of ``notebooks/``) executed under ``CONTRASTS[contrast]``."""
     if contrast not in CONTRASTS:
         raise KeyError(f"unknown contrast {contrast!r} (known: {', '.join(CONTRASTS)})")
-    missing = [n for n in _needed(name) if (n, contrast) not in _DONE]
-    if missing:
-        _execute(missing, contrast)
+    if (name, contrast) not in _DONE:
+        # Every page of the contrast at once, two at a time in the book's order: the claims
+        # tests ask for all of them, and one batch keeps both cores busy (page by page, the
+        # pages a page reads would run alone before it).
+        pages = [n for n in build.notebook_names(ROOT) if n not in NOT_RERUN]
+        _execute([n for n in sorted({*pages, *_needed(name)}) if (n, contrast) not in _DONE],
+                 contrast)
     return _load(name, contrast)
 
 
