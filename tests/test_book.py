@@ -7,7 +7,6 @@ import ast
 import hashlib
 import os
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -16,6 +15,7 @@ import nbformat
 import numpy as np
 import pandas as pd
 import pytest
+from book_copy import copy_of_the_book
 
 from jawlab import experiments
 from jawlab.book import build as book
@@ -226,13 +226,7 @@ def test_build_and_reruns_point_every_kernel_at_one_store(tmp_path, monkeypatch)
     last = []  # the provenance page: executed alone, after the others, told the facts
     monkeypatch.setattr(book, "execute_notebook",
                         lambda src, dst, params, env: last.append((src, env)) or (None, 0.0))
-    root = tmp_path / "project"
-    for name in (*book.BOOK_FILES, *book.BOOK_DIRS, "notebooks"):
-        if (ROOT / name).is_dir():
-            shutil.copytree(ROOT / name, root / name)
-        else:
-            root.mkdir(exist_ok=True)
-            shutil.copy2(ROOT / name, root / name)
+    root = copy_of_the_book(tmp_path / "project")
     stale = book.build_cache(root) / "sweep-old" / "chunk-00000.npz"
     stale.parent.mkdir(parents=True)
     stale.write_bytes(b"")

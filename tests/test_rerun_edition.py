@@ -16,6 +16,7 @@ import nbformat
 import numpy as np
 import pandas as pd
 import pytest
+from book_copy import copy_of_the_book
 
 from jawlab.book import build as book
 from jawlab.book import headline
@@ -364,13 +365,7 @@ def test_whole_book_rerun_stages_the_banner_the_intro_table_and_its_own_suppleme
     stages for Jupyter Book."""
     import shutil
 
-    root = tmp_path / "project"
-    for name in (*book.BOOK_FILES, *book.BOOK_DIRS, "notebooks"):
-        if (ROOT / name).is_dir():
-            shutil.copytree(ROOT / name, root / name)
-        else:
-            root.mkdir(exist_ok=True)
-            shutil.copy2(ROOT / name, root / name)
+    root = copy_of_the_book(tmp_path / "project")
     executed = []
 
     def execute(src, dst):  # the notebook as it would run, unexecuted
@@ -442,15 +437,8 @@ def test_the_default_build_carries_none_of_it(tmp_path, monkeypatch):
     """`make book` (stubbed: nothing executed or rendered): the committed notebooks run as
     they are, no page has a banner, the supplement keeps its name, provenance.json has no
     rerun record."""
-    import shutil
 
-    root = tmp_path / "project"
-    for name in (*book.BOOK_FILES, *book.BOOK_DIRS, "notebooks"):
-        if (ROOT / name).is_dir():
-            shutil.copytree(ROOT / name, root / name)
-        else:
-            root.mkdir(exist_ok=True)
-            shutil.copy2(ROOT / name, root / name)
+    root = copy_of_the_book(tmp_path / "project")
     sources = []
     monkeypatch.setattr(book, "execute_all", lambda jobs, workers, **kw: sources.extend(
         src for src, _, _ in jobs) or {})
