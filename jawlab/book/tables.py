@@ -28,7 +28,12 @@ from jawlab.model.names import (
 )
 from jawlab.model.params import MUSCLE_NAMES, SIDES, JawParams, mirror
 from jawlab.paper.published import published_table1
-from jawlab.paper.readings import peak_pivot, peak_value, tmj_sides  # noqa: F401  (peak_pivot: for the pages)
+from jawlab.paper.readings import (  # noqa: F401  (peak_pivot: for the pages)
+    balancing_larger_cases,
+    peak_pivot,
+    peak_value,
+    tmj_sides,
+)
 
 KGF = 9.80665  # N per kilogram-force (standard gravity)
 
@@ -192,10 +197,7 @@ def count_greater(wide: pd.DataFrame, a: str, b: str) -> int:
 def balancing_larger(peaks: pd.DataFrame, direction: str | None = None) -> tuple[int, int]:
     """(cases where the right, balancing-side TMJ peak exceeds the left one, cases), over
     every tooth and direction, or every tooth for one ``direction``."""
-    sides = tmj_sides(peaks)
-    if direction is not None:
-        sides = sides[sides["direction"] == direction]
-    return int(sides["balancing_larger"].sum()), len(sides)
+    return balancing_larger_cases(peaks, None if direction is None else [direction])
 
 
 def working_over_balancing(peaks: pd.DataFrame, tooth: str, direction: str = "occlusion"
