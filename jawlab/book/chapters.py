@@ -884,7 +884,6 @@ def discussion_numbers(*, ours, printed, rows, demo, demo_paper, ratio, robust, 
 
     from jawlab.book import tables as report
     from jawlab.book.pages import factor_text
-
     from jawlab.model.names import in_sentence, parameter_label
     from jawlab.paper import scorecard as rr
     from jawlab.paper.compare import FLAG_PERCENT, compare_table4
