@@ -522,3 +522,13 @@ def test_a_cell_that_runs_too_long_is_one_line_not_an_internal_error(tmp_path, m
     error, seconds = book.execute_notebook(src, tmp_path / "out" / "slow.ipynb")
     assert error is not None and error.startswith("slow: a cell ran longer than 2 s")
     assert "\n" not in error and seconds < 30
+
+
+def test_a_glue_from_another_page_names_its_format():
+    """``{glue:text}`/notebooks/x.ipynb::key``` without ``:fmt`` is read by myst-nb as the key
+    ``/notebooks/x.ipynb:`` with the format ``key``: the strict build fails on it (text
+    takes ``:s``)."""
+    pages = [*(ROOT / "book").glob("*.md"), *(ROOT / "notebooks").glob("*.ipynb")]
+    bare = [f"{p.name}: {m.group(0)}" for p in pages
+            for m in re.finditer(r"\{glue(?::\w+)?\}`[^`]*::\w+`", p.read_text("utf-8"))]
+    assert not bare, bare
