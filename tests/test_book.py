@@ -465,8 +465,13 @@ def test_built_book_has_no_errors_and_is_offline():
     assert (HTML / "_static" / "mathjax" / "tex-chtml.js").is_file()
 
 
+#: Pages of code examples (the Python face): no figures or glued tables of their own;
+#: tests/test_book_api.py reads them.
+CODE_PAGES = {"api"}
+
+
 @needs_html
-@pytest.mark.parametrize("name", NOTEBOOKS)
+@pytest.mark.parametrize("name", [n for n in NOTEBOOKS if n not in CODE_PAGES])
 def test_built_pages_show_figures_and_link_their_tables(name):
     page = HTML / "notebooks" / f"{name}.html"
     html = page.read_text("utf-8")

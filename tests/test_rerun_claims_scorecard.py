@@ -19,8 +19,16 @@ FIG_KEYS = {"Fig. 2": "fig2", "Fig. 3": "fig3", "Fig. 4": "fig4", "Figs 3–4": 
             "Fig. 5": "fig5", "Fig. 6": "fig6"}
 
 
-def _items(text: str) -> list[str]:
+def _split(text: str) -> list[str]:
     return [] if text == "none" else text.split(", ")
+
+
+def _items(items: list[str]) -> str:
+    """The page's phrase for a list of the paper's items (the page names them as the
+    paper's: ``the paper's Tables 1 and 2``)."""
+    from jawlab.book.chapters import paper_items_text
+
+    return paper_items_text(items)
 
 
 def check_scorecard_page(page: Page) -> None:
@@ -51,7 +59,7 @@ def check_scorecard_page(page: Page) -> None:
         assert glue[f"n_tests_{basis}"] == int((tests["basis"] == basis).sum()) == card[
             f"{basis}_checks"].sum(), where + basis
         na = card.loc[card[f"{basis}_mark"] == rr.NOT_APPLICABLE, "item"].tolist()
-        assert _items(glue[f"{basis}_na_items"]) == na, where + basis
+        assert glue[f"{basis}_na_items"] == _items(na), where + basis
 
     # Each item's marks follow from its tests (the rules of jawlab.paper.scorecard).
     by_item = card.set_index("item")
@@ -70,10 +78,10 @@ def check_scorecard_page(page: Page) -> None:
         assert glue[f"{key}_n"] == row["checks"] and glue[f"{key}_hold"] == row["hold"], where
     split = by_item[(by_item.numbers_mark == rr.MARKS[0])
                     & ~by_item.statement_mark.isin([rr.MARKS[0], rr.NOT_APPLICABLE])]
-    assert _items(glue["numbers_not_statements"]) == split.index.tolist(), where
+    assert glue["numbers_not_statements"] == _items(split.index.tolist()), where
     split = by_item[(by_item.statement_mark == rr.MARKS[0])
                     & ~by_item.numbers_mark.isin([rr.MARKS[0], rr.NOT_APPLICABLE])]
-    assert _items(glue["statements_not_numbers"]) == split.index.tolist(), where
+    assert glue["statements_not_numbers"] == _items(split.index.tolist()), where
 
     # The at-a-glance table (the intro's) is the scorecard's marks.
     glance = page.tables["scorecard-glance.csv"].fillna(rr.NOT_APPLICABLE)
@@ -93,7 +101,7 @@ def check_scorecard_page(page: Page) -> None:
     # Table 4: the rows that fail, and the food-stiffness row's counts.
     t4 = page.tables["scorecard-table4.csv"]
     failed = t4[t4.within_tolerance < t4.cells].parameter
-    assert _items(glue["t4_failed"]) == [in_sentence(parameter_label(p)) for p in failed], where
+    assert _split(glue["t4_failed"]) == [in_sentence(parameter_label(p)) for p in failed], where
     food = t4.set_index("parameter").loc["food_stiffness"]
     assert glue["food_within"] == food.within_tolerance and glue["food_cells"] == food.cells
     assert glue["food_vs_tmj"] == rr.compared_words(glue["food_percent"], glue["tmj_percent"])

@@ -12,6 +12,7 @@ and tables already hold, so that a page's prose and its tables cannot disagree.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -1364,3 +1365,15 @@ def teeth_numbers(*, paper, with_strength, reference, sobol_n, n_start, n_max, s
         f"So the analysis at {reference} does not speak for every tooth: the inputs that "
         "matter change along the row.")
     return out
+
+
+def paper_items_text(items: Sequence[str]) -> str:
+    """The paper's items (``Table 1``, ``Fig. 2``) in a sentence, named as the paper's:
+    ``the paper's Tables 1 and 2 and Fig. 2``; ``none`` for no item."""
+    tables = [i.split(" ", 1)[1] for i in items if i.startswith("Table ")]
+    others = [i for i in items if not i.startswith("Table ")]
+    parts = []
+    if tables:
+        parts.append(("Table " if len(tables) == 1 else "Tables ") + sr.and_list(tables))
+    parts += others
+    return "the paper's " + sr.and_list(parts) if parts else "none"
