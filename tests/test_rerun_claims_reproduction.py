@@ -86,7 +86,7 @@ def test_the_model_page_prints_nothing_but_its_glue():
 def test_the_intro_scopes_the_first_molar_to_the_papers_parameters():
     intro = (ROOT / "book" / "intro.md").read_text("utf-8")
     m = re.search(r"With the paper's parameters, jawlab's peak\s+occlusal force at the first "
-                  r"molar is\s+\{glue:text\}`/notebooks/peaks\.ipynb::(\w+)`", intro)
+                  r"molar is\s+\{glue:text\}`/notebooks/peaks\.ipynb::(\w+)(?::s)?`", intro)
     assert m and m.group(1) == "m1_intro", "the paper's-parameters value, computed as such"
     assert "**Food stiffness matters.**" not in intro
 
