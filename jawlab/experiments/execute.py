@@ -387,33 +387,28 @@ def _check_address(address: str, option: str = "--scheduler") -> tuple[str, str]
     return scheme, location
 
 
-def worker_wait_default() -> float:
-    """``$JAWLAB_WORKER_WAIT`` seconds if set, else 60."""
-    text = os.environ.get(WORKER_WAIT_ENV, "").strip()
+def _seconds_from_env(name: str, default: float, upper: float = float("inf")) -> float:
+    """``$name`` as a positive number of seconds below ``upper`` if set, else ``default``."""
+    text = os.environ.get(name, "").strip()
     if not text:
-        return DEFAULT_WORKER_WAIT
+        return default
     try:
         value = float(text)
     except ValueError:
         value = float("nan")
-    if not value > 0:
-        raise ValueError(f"${WORKER_WAIT_ENV}: give a positive number of seconds, got {text!r}")
+    if not 0 < value < upper:
+        raise ValueError(f"${name}: give a positive number of seconds, got {text!r}")
     return value
+
+
+def worker_wait_default() -> float:
+    """``$JAWLAB_WORKER_WAIT`` seconds if set, else 60."""
+    return _seconds_from_env(WORKER_WAIT_ENV, DEFAULT_WORKER_WAIT)
 
 
 def connect_timeout_default() -> float:
     """``$JAWLAB_CONNECT_TIMEOUT`` seconds if set, else 10."""
-    text = os.environ.get(CONNECT_TIMEOUT_ENV, "").strip()
-    if not text:
-        return DEFAULT_CONNECT_TIMEOUT
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not 0 < value < 1e6:
-        raise ValueError(f"${CONNECT_TIMEOUT_ENV}: give a positive number of seconds, got "
-                         f"{text!r}")
-    return value
+    return _seconds_from_env(CONNECT_TIMEOUT_ENV, DEFAULT_CONNECT_TIMEOUT, upper=1e6)
 
 
 #: Local worker processes allowed per core: more only thrash (each holds a MuJoCo model
