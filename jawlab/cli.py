@@ -777,7 +777,7 @@ def build_parser() -> argparse.ArgumentParser:
     _register_global(sens_sub)
     _register_optimize(sub)
 
-    from jawlab.book.build import add_notebook_command
+    from jawlab.book.notebook_rerun import add_notebook_command
 
     add_notebook_command(sub, _solver_names())
     return parser

@@ -6,7 +6,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-from jawlab.book import build
+from jawlab.book import sources
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def copy_of_the_book(root: Path) -> Path:
     """``root`` holding the book's files, folders and notebooks as the checkout has them."""
     root.mkdir(parents=True, exist_ok=True)
-    for name in (*build.BOOK_FILES, *build.BOOK_DIRS, build.NOTEBOOK_DIR):
+    for name in (*sources.BOOK_FILES, *sources.BOOK_DIRS, sources.NOTEBOOK_DIR):
         if (ROOT / name).is_dir():
             shutil.copytree(ROOT / name, root / name)
         else:

@@ -10,7 +10,7 @@ property under test (that the prose agrees with the tables beside it) does not d
 size of the design.
 
 ``rerun_page(name, contrast)`` executes the page, after the pages it reads results from
-(``jawlab.book.build.RUNS_AFTER``), with the contrast's overrides, into a folder shared by the
+(``jawlab.book.execute_notebooks.RUNS_AFTER``), with the contrast's overrides, into a folder shared by the
 contrast's pages (one results store per contrast, each page in a subfolder of its own with its
 ``tables/``), and returns a :class:`Page`.  Executions are cached for the test session.
 """
@@ -30,7 +30,8 @@ from typing import Any
 
 import pandas as pd
 
-from jawlab.book import build
+from jawlab.book import execute_notebooks as execution
+from jawlab.book import notebook_params, sources
 from jawlab.model.params import default_params
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -129,7 +130,7 @@ def _needed(name: str) -> list[str]:
     order: list[str] = []
 
     def visit(n: str) -> None:
-        for dep in build.RUNS_AFTER.get(n, ()):
+        for dep in execution.RUNS_AFTER.get(n, ()):
             visit(dep)
         if n not in order:
             order.append(n)
@@ -145,14 +146,14 @@ def _execute(names: list[str], contrast: str) -> None:
     folder = _folder(contrast)
     jobs = []
     for n in names:
-        src = ROOT / build.NOTEBOOK_DIR / f"{n}.ipynb"
-        declared = build.notebook_parameters(src)
+        src = ROOT / sources.NOTEBOOK_DIR / f"{n}.ipynb"
+        declared = notebook_params.notebook_parameters(src)
         values = {"overrides": list(CONTRASTS[contrast]),
                   **({"solver": SOLVER} if "solver" in declared else {}),
                   **{k: v for k, v in SMALL.get(n, {}).items() if k in declared}}
         jobs.append((src, folder / n / f"{n}.ipynb", values))
-    build.execute_all(jobs, build.default_workers(len(jobs)),
-                      env={build.CACHE_ENV: str(folder / build.CACHE_DIR)})
+    execution.execute_all(jobs, execution.default_workers(len(jobs)),
+                          env={execution.CACHE_ENV: str(folder / execution.CACHE_DIR)})
     for _, dst, _ in jobs:
         _DONE[(dst.stem, contrast)] = dst
 
@@ -165,7 +166,7 @@ def rerun_page(name: str, contrast: str) -> Page:
         # Every page of the contrast at once, two at a time in the book's order: the claims
         # tests ask for all of them, and one batch keeps both cores busy (page by page, the
         # pages a page reads would run alone before it).
-        pages = [n for n in build.notebook_names(ROOT) if n not in NOT_RERUN]
+        pages = [n for n in sources.notebook_names(ROOT) if n not in NOT_RERUN]
         _execute([n for n in sorted({*pages, *_needed(name)}) if (n, contrast) not in _DONE],
                  contrast)
     return _load(name, contrast)

@@ -19,6 +19,9 @@ from book_copy import copy_of_the_book
 
 from jawlab import experiments
 from jawlab.book import build as book
+from jawlab.book import execute_notebooks as execution
+from jawlab.book import notebook_params as nbparams
+from jawlab.book import notebook_rerun as nbrerun
 from jawlab.book import tables as report
 from jawlab.cli import main
 from jawlab.experiments import stiffness as stiff
@@ -60,8 +63,8 @@ def test_committed_notebooks_are_clean_and_parameterised(name):
     assert all(not c.get("outputs") and c.get("execution_count") is None for c in code), \
         "commit notebooks without outputs; the book executes them"
     assert "parameters" in code[0].metadata.get("tags", []), "first code cell must be tagged"
-    declared = book.notebook_parameters(ROOT / "notebooks" / f"{name}.ipynb")
-    assert set(book.COMMON_PARAMETERS) <= set(declared)
+    declared = nbparams.notebook_parameters(ROOT / "notebooks" / f"{name}.ipynb")
+    assert set(nbparams.COMMON_PARAMETERS) <= set(declared)
     assert declared["tooth"].default == "M1" and declared["overrides"].default == []
     assert declared["solver"].default == "static" and declared["params_file"].default is None
     # Notebooks call jawlab and plot; no physics or statistics of their own.
@@ -75,14 +78,14 @@ def test_committed_notebooks_are_clean_and_parameterised(name):
 
 # ------------------------------------------------------------------ parameters
 def test_parameter_coercion():
-    declared = book.notebook_parameters(ROOT / "notebooks" / "peaks.ipynb")
-    values = book.collect_parameters(
+    declared = nbparams.notebook_parameters(ROOT / "notebooks" / "peaks.ipynb")
+    values = nbparams.collect_parameters(
         declared, [("tooth", "P4"), ("workers", "2"), ("overrides", "tmj.stiffness=5e4")],
         sets=["food.stiffness=2e6"],
     )
     assert values == {"tooth": "P4", "workers": 2,
                       "overrides": ["tmj.stiffness=5e4", "food.stiffness=2e6"]}
-    book.check_values(values, declared, ("static", "dynamic", "kernel"))  # valid
+    nbparams.check_values(values, declared, ("static", "dynamic", "kernel"))  # valid
 
 
 # ------------------------------------------------------------------ Fig. 1 from MuJoCo
@@ -167,9 +170,9 @@ def test_notebook_command_exit_status_from_the_shell(tmp_path):
 
 # ------------------------------------------------------------------ build order and store
 def test_summarising_notebooks_run_after_the_chapters_they_read():
-    order = book.execution_order(NOTEBOOKS)
+    order = execution.execution_order(NOTEBOOKS)
     assert sorted(order) == NOTEBOOKS
-    for name, deps in book.RUNS_AFTER.items():
+    for name, deps in execution.RUNS_AFTER.items():
         for dep in deps:
             if name in order and dep in order:
                 assert order.index(dep) < order.index(name), (dep, name)
@@ -177,7 +180,7 @@ def test_summarising_notebooks_run_after_the_chapters_they_read():
     assert order.index("sensitivity") < order.index("discussion")
     assert order[:2] == ["sensitivity", "global"]  # the long ones start first
     with pytest.raises(book.BookError, match="cycle"):
-        book.execution_order(["a", "b"], {"a": ("b",), "b": ("a",)})
+        execution.execution_order(["a", "b"], {"a": ("b",), "b": ("a",)})
 
 
 def _tiny_notebook(path: Path, source: str) -> None:
@@ -219,13 +222,14 @@ def test_build_and_reruns_point_every_kernel_at_one_store(tmp_path, monkeypatch)
     """`make book` empties and shares _build/cache; a rerun uses OUTDIR/cache unless
     $JAWLAB_CACHE is set (no kernel is started here)."""
     calls = []
-    monkeypatch.setattr(book, "execute_all",
-                        lambda jobs, workers, **kw: calls.append((jobs, kw)) or {})
+    last = []  # the provenance page: executed alone, after the others, told the facts
+    for module in (book, nbrerun):  # the build and the rerun
+        monkeypatch.setattr(module, "execute_all",
+                            lambda jobs, workers, **kw: calls.append((jobs, kw)) or {})
+        monkeypatch.setattr(module, "execute_notebook",
+                            lambda src, dst, params, env: last.append((src, env)) or (None, 0.0))
     monkeypatch.setattr(book, "jupyter_book", lambda src, out, **kw: (out / "_build" / "html", ""))
     monkeypatch.setattr(book, "check_html", lambda html: [])
-    last = []  # the provenance page: executed alone, after the others, told the facts
-    monkeypatch.setattr(book, "execute_notebook",
-                        lambda src, dst, params, env: last.append((src, env)) or (None, 0.0))
     root = copy_of_the_book(tmp_path / "project")
     stale = book.build_cache(root) / "sweep-old" / "chunk-00000.npz"
     stale.parent.mkdir(parents=True)
@@ -242,10 +246,10 @@ def test_build_and_reruns_point_every_kernel_at_one_store(tmp_path, monkeypatch)
 
     calls.clear()
     monkeypatch.delenv(book.CACHE_ENV, raising=False)
-    book.rerun(root, ["model"], {"model": {}}, tmp_path / "out", html=False)
+    nbrerun.rerun(root, ["model"], {"model": {}}, tmp_path / "out", html=False)
     assert calls[-1][1]["env"] == {book.CACHE_ENV: str((tmp_path / "out" / "cache").resolve())}
     monkeypatch.setenv(book.CACHE_ENV, str(tmp_path / "mine"))
-    book.rerun(root, ["model"], {"model": {}}, tmp_path / "out", html=False)
+    nbrerun.rerun(root, ["model"], {"model": {}}, tmp_path / "out", html=False)
     assert calls[-1][1]["env"] == {book.CACHE_ENV: str(tmp_path / "mine")}
 
 
@@ -523,8 +527,8 @@ def test_a_cell_that_runs_too_long_is_one_line_not_an_internal_error(tmp_path, m
                                  "language": "python"}
     src = tmp_path / "slow.ipynb"
     nbformat.write(nb, src)
-    monkeypatch.setattr(book, "CELL_TIMEOUT", 2)
-    error, seconds = book.execute_notebook(src, tmp_path / "out" / "slow.ipynb")
+    monkeypatch.setattr(execution, "CELL_TIMEOUT", 2)
+    error, seconds = execution.execute_notebook(src, tmp_path / "out" / "slow.ipynb")
     assert error is not None and error.startswith("slow: a cell ran longer than 2 s")
     assert "\n" not in error and seconds < 30
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from jawlab.book import build, provenance, supplement
+from jawlab.book import provenance, sources, supplement
 from jawlab.book.citation import REPOSITORY_KEY, with_repository
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,7 +58,7 @@ def test_a_build_with_an_address_stages_and_archives_a_citation_naming_it(tmp_pa
     (staging / "notebooks" / "tables").mkdir(parents=True)
     for name in ("_config.yml", "CITATION.cff"):
         shutil.copy2(ROOT / name, staging / name)
-    build._stage_repository(root, staging)
+    sources.stage_repository(root, staging)
     staged = yaml.safe_load((staging / "CITATION.cff").read_text("utf-8"))
     assert staged[REPOSITORY_KEY] == URL
     assert REPOSITORY_KEY not in yaml.safe_load((ROOT / "CITATION.cff").read_text("utf-8"))
@@ -76,5 +76,5 @@ def test_a_build_without_an_address_archives_the_committed_citation(tmp_path):
     staging = tmp_path / "executed"
     (staging / "notebooks").mkdir(parents=True)
     shutil.copy2(ROOT / "CITATION.cff", staging / "CITATION.cff")
-    build._stage_repository(root, staging)
+    sources.stage_repository(root, staging)
     assert (staging / "CITATION.cff").read_bytes() == (ROOT / "CITATION.cff").read_bytes()

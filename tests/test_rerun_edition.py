@@ -19,7 +19,10 @@ import pytest
 from book_copy import copy_of_the_book
 
 from jawlab.book import build as book
-from jawlab.book import headline
+from jawlab.book import execute_notebooks as execution
+from jawlab.book import headline, sources
+from jawlab.book import notebook_params as nbparams
+from jawlab.book import notebook_rerun as nbrerun
 from jawlab.book import rerun as edition
 from jawlab.book.supplement import archive_name
 from jawlab.errors import UsageError
@@ -32,10 +35,10 @@ PARAMS_TOML = "[food]\nstiffness = 4e6\n"
 
 
 def _record(params_file=None, sets=(), pairs=(), notebooks=("model",)):
-    declared = {n: book.notebook_parameters(ROOT / "notebooks" / f"{n}.ipynb")
+    declared = {n: nbparams.notebook_parameters(ROOT / "notebooks" / f"{n}.ipynb")
                 for n in notebooks}
     known = {k: v for d in declared.values() for k, v in d.items()}
-    values = book.collect_parameters(known, pairs, params_file=params_file, sets=sets)
+    values = nbparams.collect_parameters(known, pairs, params_file=params_file, sets=sets)
     per = {n: {k: v for k, v in values.items() if k in declared[n]} for n in notebooks}
     return edition.inputs_record(per, {n: {k: p.default for k, p in d.items()}
                                        for n, d in declared.items()})
@@ -99,7 +102,7 @@ def test_supplement_name_hashes_the_inputs_stably(tmp_path):
 
 # ------------------------------------------------------------------ cross-references
 def test_links_to_pages_left_out_become_their_titles():
-    titles = book.page_titles(ROOT)
+    titles = sources.page_titles(ROOT)
     assert titles["book/rerun"] == "Rerunning with your own parameters"
     text = ("see {doc}`../book/rerun`, {doc}`peaks`, {doc}`the methods <../book/methods>` "
             "and {doc}`sensitivity`")
@@ -205,7 +208,7 @@ def test_a_bad_baseline_is_refused_in_one_line(tmp_path):
 
 # ------------------------------------------------------------------ progress
 def test_progress_variable_is_the_same_on_both_sides():
-    assert book.PROGRESS_ENV == progress.PROGRESS_ENV
+    assert execution.PROGRESS_ENV == progress.PROGRESS_ENV
 
 
 def test_report_writes_only_when_asked_and_says_how_far(tmp_path, monkeypatch):
@@ -220,14 +223,14 @@ def test_report_writes_only_when_asked_and_says_how_far(tmp_path, monkeypatch):
     time.sleep(0.05)
     progress._written.clear()  # past the rate limit
     progress.report("tooth sweep (chunks)", 1, 4)
-    line = book.progress_line(path)
+    line = execution.progress_line(path)
     assert line.startswith("tooth sweep (chunks), 1 of 4 done, about ") and "s left" in line
     progress.report("tooth sweep (chunks)", 4, 4)  # the last case always writes
-    assert book.progress_line(path) == "tooth sweep (chunks), 4 of 4 done"
+    assert execution.progress_line(path) == "tooth sweep (chunks), 4 of 4 done"
 
 
 def test_progress_printer_prints_a_line_per_chapter_every_interval(tmp_path):
-    with book.ProgressPrinter("jawlab", io.StringIO(), every=15.0, poll=3600) as printer:
+    with execution.ProgressPrinter("jawlab", io.StringIO(), every=15.0, poll=3600) as printer:
         _printer_lines(printer)
     assert not printer.folder.exists()
 
@@ -265,7 +268,7 @@ def test_progress_lines_appear_while_a_notebook_computes(tmp_path):
                                  "language": "python"}
     nbformat.write(nb, src / "demo.ipynb")
     stream = io.StringIO()
-    with book.ProgressPrinter("jawlab", stream, every=1.0, poll=0.2) as printer:
+    with execution.ProgressPrinter("jawlab", stream, every=1.0, poll=0.2) as printer:
         book.execute_all([(src / "demo.ipynb", out / "demo.ipynb", {})], 1, progress=printer)
     lines = stream.getvalue().splitlines()
     assert any(re.fullmatch(r"jawlab: demo: demo step, \d of 8 done, about \d+ s left in this "
@@ -278,7 +281,7 @@ def test_the_executors_progress_bar_reports(tmp_path, monkeypatch):
     path = tmp_path / "p.json"
     monkeypatch.setenv(progress.PROGRESS_ENV, str(path))
     LocalExecutor(1, quiet=True).run(abs, [-1, -2, -3], lambda i, r: None, desc="demo")
-    assert book.progress_line(path) == "demo (chunks), 3 of 3 done"
+    assert execution.progress_line(path) == "demo (chunks), 3 of 3 done"
 
 
 # ------------------------------------------------------------------ reruns, end to end
@@ -321,7 +324,7 @@ def test_a_default_rerun_has_no_banner(tmp_path):
     committed = nbformat.read(ROOT / "notebooks" / "model.ipynb", as_version=4)
     assert nb.cells[0].source == committed.cells[0].source.replace(
         "{doc}`../book/rerun`", "*Rerunning with your own parameters*").replace(
-        "{doc}`../book/methods`", "*" + book.page_titles(ROOT)["book/methods"] + "*")
+        "{doc}`../book/methods`", "*" + sources.page_titles(ROOT)["book/methods"] + "*")
     assert "admonition" not in nb.cells[0].source
     assert not edition.is_changed(json.loads((out / "provenance.json").read_text())["rerun"])
     assert not any("rerun-side-by-side" in c.source for c in nb.cells)
@@ -372,11 +375,11 @@ def test_whole_book_rerun_stages_the_banner_the_intro_table_and_its_own_suppleme
         executed.append(src)
         shutil.copy2(src, dst)
 
-    monkeypatch.setattr(book, "execute_all", lambda jobs, workers, **kw: [
+    monkeypatch.setattr(nbrerun, "execute_all", lambda jobs, workers, **kw: [
         execute(src, dst) for src, dst, _ in jobs] and {})
-    monkeypatch.setattr(book, "execute_notebook",
+    monkeypatch.setattr(nbrerun, "execute_notebook",
                         lambda src, dst, params, env: execute(src, dst) or (None, 0.0))
-    monkeypatch.setattr(book, "write_supplement",
+    monkeypatch.setattr(nbrerun, "write_supplement",
                         lambda root, staging, facts, target: target.write_bytes(b"") or target)
 
     def jupyter_book(src, work, strict, log):
@@ -384,11 +387,11 @@ def test_whole_book_rerun_stages_the_banner_the_intro_table_and_its_own_suppleme
         log.write_text("")
         return work / "_build" / "html", ""
 
-    monkeypatch.setattr(book, "jupyter_book", jupyter_book)
+    monkeypatch.setattr(nbrerun, "jupyter_book", jupyter_book)
     names = book.notebook_names(root)
     record = _record(sets=["tmj.stiffness=5e4"], notebooks=names)
     out = tmp_path / "out"
-    book.rerun(root, names, {n: {"overrides": ["tmj.stiffness=5e4"]} for n in names}, out,
+    nbrerun.rerun(root, names, {n: {"overrides": ["tmj.stiffness=5e4"]} for n in names}, out,
                record=record)
     assert [p.stem for p in executed][-1] == "provenance"  # last: it gathers the others
     staged = out / ".pages" / "src" / "book"

@@ -1,7 +1,7 @@
 """What makes a rerun an edition in its own right: the record of what it changed, the
 banner each of its pages opens with, and the pages' text adapted to the pages it has.
 
-``jawlab notebook NAME|all`` (:func:`jawlab.book.build.rerun`) calls these on *copies* of
+``jawlab notebook NAME|all`` (:func:`jawlab.book.notebook_rerun.rerun`) calls these on *copies* of
 the book's sources before executing them; the committed notebooks and the default build
 (``make book``) are never touched and carry none of it.
 

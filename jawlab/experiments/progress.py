@@ -10,7 +10,7 @@ The file is JSON, rewritten atomically (write a sibling, then rename) at most on
 second per step, so that a reader never sees half of it and a fast loop never waits on
 the disk: ``{"steps": {STEP: {"done", "total", "started", "updated", "seconds_left"}},
 "last": STEP}`` (times: seconds since the epoch).  The build reads it
-(:func:`jawlab.book.build.progress_line`; the book may not import this layer, so the
+(:func:`jawlab.book.execute_notebooks.progress_line`; the book may not import this layer, so the
 variable's name is declared there too, and a test checks that the two agree).
 """
 
