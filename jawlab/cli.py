@@ -799,10 +799,6 @@ def _quiet_libraries() -> None:
         logging.getLogger(name).setLevel(logging.CRITICAL)
 
 
-def _terminate(signum, frame):
-    raise KeyboardInterrupt
-
-
 def _named_paths(args: argparse.Namespace) -> list[tuple[str, str]]:
     """(option, path) of every path-like value on the command line."""
     named = []
@@ -833,9 +829,28 @@ def _os_error(exc: OSError, args: argparse.Namespace) -> tuple[int, str]:
                f"{hint.get(exc.errno, '')}")
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    import signal
+def main(argv: Sequence[str] | None = None, *, handle_signals: bool = True) -> int:
+    """The command line.  ``handle_signals``: install the Ctrl-C/SIGTERM handling of
+    :mod:`jawlab.interrupts` for the call (the console script has done it already, before
+    this module's imports) and restore the previous handlers after."""
+    from jawlab import interrupts
 
+    previous = None
+    if handle_signals:
+        previous = interrupts.install("jawlab", owned=False)
+        interrupts.running()
+    try:
+        return _main(argv, interrupts)
+    except KeyboardInterrupt:  # before the command ran (its imports, its arguments)
+        interrupts.kill_descendants()
+        interrupts.say_interrupted()
+        return 130
+    finally:
+        if previous is not None:
+            interrupts.restore(previous)
+
+
+def _main(argv: Sequence[str] | None, interrupts) -> int:
     debug = bool(os.environ.get(DEBUG_ENV))
     if not debug:
         _quiet_libraries()
@@ -844,11 +859,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, or a usage error already reported
         return int(exc.code or 0)
-    previous = None
-    try:
-        previous = signal.signal(signal.SIGTERM, _terminate)
-    except ValueError:  # not the main thread: leave SIGTERM alone
-        pass
+    interrupts.running()  # from here a signal unwinds the command (outputs unlocked)
     try:
         args.func(args)
     except (ParameterError, UsageError) as exc:
@@ -858,7 +869,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"jawlab: failed: {_one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("jawlab: interrupted", file=sys.stderr)
+        interrupts.kill_descendants()  # workers, kernels, the resource tracker
+        interrupts.say_interrupted()
         return 130
     except BrokenPipeError:  # e.g. `jawlab peaks | head`: the reader has gone
         try:
@@ -881,8 +893,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         while _CLAIMED:  # unlock the output folders (and remove any left empty)
             _CLAIMED.pop().release()
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
     return 0
 
 

@@ -32,9 +32,11 @@ ALLOWED = {
     "cli": {"model", "solvers", "experiments", "paper", "book", "api"},
     "errors": set(),
     "outputs": set(),
+    "interrupts": set(),  # Ctrl-C and SIGTERM: the console script's start, workers' ends
+    "__main__": {"cli"},  # the console script: signals handled, then the command line
     "data": set(),  # package data (TOML, CSV), read through importlib.resources
 }
-LEAVES = {"jawlab", "jawlab.errors", "jawlab.outputs"}
+LEAVES = {"jawlab", "jawlab.errors", "jawlab.outputs", "jawlab.interrupts"}
 #: The model's modules that load MuJoCo or dm_control; the book may not use them.
 #: (:mod:`jawlab.model.drawing` loads MuJoCo only inside ``jaw_drawing``: the book takes
 #: its result type, a drawing made by the notebook.)

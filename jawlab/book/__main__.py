@@ -2,6 +2,12 @@
 
 import sys
 
-from jawlab.book.build import main
+from jawlab import interrupts
 
+interrupts.install("jawlab.book", owned=True)  # before the build's imports: a signal
+interrupts.starting()  # meanwhile exits at once, with one line
+
+from jawlab.book.build import main  # noqa: E402  (after the signal handling)
+
+interrupts.running()  # from here it unwinds the build, which ends its kernels
 sys.exit(main())

@@ -39,6 +39,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from jawlab import interrupts
 from jawlab.book import provenance
 from jawlab.book.execute_notebooks import (
     CACHE_DIR,
@@ -222,6 +223,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as exc:
         print(f"jawlab.book: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the kernels and workers end with it
+        interrupts.kill_descendants()
+        interrupts.say_interrupted("jawlab.book")
+        return 130
     return 0
 
 

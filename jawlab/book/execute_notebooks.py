@@ -23,6 +23,7 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from jawlab import interrupts
 from jawlab.errors import BookError
 
 #: s, per notebook cell: only against a hang.  The longest cell (the global chapter's
@@ -245,7 +246,9 @@ def execute_all(jobs: Sequence[tuple[Path, Path, Mapping[str, Any]]], workers: i
             finished(name, execute_notebook(*by_name[name], env_of(name)))
     else:
         done: set[str] = set()
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
+                                   initializer=interrupts.in_worker)
+        try:
             running: dict = {}
             waiting = list(order)
             while waiting or running:
@@ -257,6 +260,15 @@ def execute_all(jobs: Sequence[tuple[Path, Path, Mapping[str, Any]]], workers: i
                     name = running.pop(future)
                     finished(name, future.result())
                     done.add(name)
+        except BaseException:
+            # Interrupted: the notebooks running are not waited for (minutes); their
+            # workers and the kernels those started (each in a session of its own) end now.
+            for process in list((getattr(pool, "_processes", None) or {}).values()):
+                if process.pid is not None:
+                    interrupts.kill_descendants(process.pid, include_root=True)
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True)
     if errors:
         raise BookError("; ".join(errors))
     return seconds

@@ -41,6 +41,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from jawlab import interrupts
 from jawlab.experiments import progress
 from jawlab.model.compiled import default_threads
 
@@ -121,6 +122,7 @@ def _die_with_parent(driver: int, method: str) -> None:
     its "alive" pipe): here the watch on ``driver`` ends the workers, and then the fork
     server sees EOF and exits, so the whole chain goes.
     """
+    interrupts.in_worker()  # Ctrl-C reaches the whole group: the driver ends the workers
     try:
         if sys.platform.startswith("linux"):
             try:
@@ -178,9 +180,10 @@ class LocalExecutor:
 
     def _run_pool(self, fn, pending: dict, on_result: OnResult, bar) -> None:
         ctx = _mp_context()
-        with ProcessPoolExecutor(max_workers=min(self.workers, len(pending)), mp_context=ctx,
-                                 initializer=_die_with_parent,
-                                 initargs=(os.getpid(), ctx.get_start_method())) as pool:
+        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(pending)), mp_context=ctx,
+                                   initializer=_die_with_parent,
+                                   initargs=(os.getpid(), ctx.get_start_method()))
+        try:
             futures = {pool.submit(fn, task): i for i, task in pending.items()}
             while futures:
                 done, _ = wait(futures, return_when=FIRST_COMPLETED)
@@ -190,6 +193,22 @@ class LocalExecutor:
                     on_result(i, result)
                     del pending[i]
                     bar.update()
+        except BaseException:
+            # Interrupted (or failed): the chunks still running are not waited for (a
+            # shutdown would finish them first, tens of seconds); the workers are ended.
+            stop_pool(pool)
+            raise
+        pool.shutdown(wait=True)
+
+
+def stop_pool(pool: ProcessPoolExecutor) -> None:
+    """End a process pool now: its queued tasks cancelled, its workers (and anything they
+    started) killed, no wait for the tasks they were running."""
+    workers = list((getattr(pool, "_processes", None) or {}).values())
+    for process in workers:
+        if process.pid is not None:
+            interrupts.kill_descendants(process.pid, include_root=True)
+    pool.shutdown(wait=False, cancel_futures=True)
 
 
 class DaskExecutor:

@@ -1,0 +1,146 @@
+"""Interrupts are prompt at any moment (issue 18, class 3).
+
+Ctrl-C (SIGINT to the process group, as a terminal sends it) or SIGTERM (to the PID) at
+any moment of a command, its first seconds of imports included, ends it with status 130
+and one line, no traceback; with local workers within 3 s, and no process it started
+(workers, Jupyter kernels, the multiprocessing resource tracker) outlives it.  Each case
+runs the console script in a session of its own (:mod:`interrupt_probe`).
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+from interrupt_probe import interrupt
+
+from jawlab import interrupts
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = Path(sys.executable).parent / "jawlab"
+#: The console script; without one (not installed), the same entry point by hand.
+JAWLAB = [str(SCRIPT)] if SCRIPT.is_file() else [
+    sys.executable, "-c", "import sys; from jawlab.__main__ import main; sys.exit(main())"]
+SIGNALS = {"SIGINT": signal.SIGINT, "SIGTERM": signal.SIGTERM}
+
+
+def _assert_clean(ending, within: float) -> None:
+    assert ending.sent, f"the command ended before the signal: {ending.stderr}"
+    assert ending.seconds is not None, f"no exit within the wait: {ending.summary()}"
+    assert ending.returncode == 130, ending.summary()
+    assert ending.after == ["jawlab: interrupted"], ending.stderr
+    assert not any("Traceback" in line for line in ending.stderr), ending.stderr
+    assert ending.seconds <= within, ending.summary()
+    assert not ending.survivors, ending.summary()
+
+
+def test_the_console_script_starts_with_the_signal_handling():
+    """The entry point is the light module, not the command line's (which imports numpy,
+    pandas, MuJoCo and numba before any handler could be installed)."""
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text("utf-8"))["project"]["scripts"]
+    assert scripts["jawlab"] == "jawlab.__main__:main"
+    if SCRIPT.is_file():  # an installed script made from an older pyproject is stale
+        assert "from jawlab.__main__ import main" in SCRIPT.read_text("utf-8"), (
+            f"{SCRIPT} is stale: reinstall (make venv, or pip install -e .)")
+    code = ("import sys, jawlab.__main__\n"
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in "
+            "('numpy', 'pandas', 'mujoco', 'numba')))")
+    import subprocess
+
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "[]", out
+
+
+@pytest.mark.parametrize("sig", sorted(SIGNALS))
+@pytest.mark.parametrize("at", [0.2, 1.0])
+def test_an_interrupt_during_the_imports_is_one_line(sig, at):
+    """At 0.2 s and 1 s the command is still importing (numpy, pandas, MuJoCo, numba):
+    Python's default would print a KeyboardInterrupt traceback, or die of SIGTERM (-15)."""
+    ending = interrupt([*JAWLAB, "peaks", "--teeth", "M1"], at=at, sig=SIGNALS[sig], wait=30)
+    _assert_clean(ending, within=3.0)
+
+
+@pytest.mark.parametrize("sig", sorted(SIGNALS))
+def test_local_workers_end_within_three_seconds(sig, tmp_path):
+    """`sensitivity oat --solver static --workers 2`, interrupted once its first chunk is
+    done: the chunks still running are not finished first (they took 17-24 s), and no
+    worker survives."""
+    ending = interrupt([*JAWLAB, "sensitivity", "oat", "--solver", "static", "--workers", "2",
+                        "--out", str(tmp_path / "oat")], at="progress", sig=SIGNALS[sig],
+                       wait=120)
+    _assert_clean(ending, within=3.0)
+    assert not (tmp_path / "oat" / "table4.csv").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("at", [1.0, 3.0, "progress"])
+def test_a_sweep_on_static_workers_ends_within_three_seconds(at, tmp_path):
+    ending = interrupt([*JAWLAB, "sweep", "--solver", "static", "--workers", "2", "-o",
+                        str(tmp_path / "sweep")], at=at, sig=signal.SIGINT, wait=120)
+    _assert_clean(ending, within=3.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", sorted(SIGNALS))
+def test_one_notebook_ends_with_its_kernel(sig, tmp_path):
+    """`jawlab notebook peaks`, interrupted while its kernel runs: within 5 s, and the
+    kernel (in a session of its own, so no terminal signal reaches it) is gone."""
+    ending = interrupt([*JAWLAB, "notebook", "peaks", "--no-html", "-o", str(tmp_path / "nb")],
+                       at="kernel", sig=SIGNALS[sig], wait=120, settle=2.0)
+    _assert_clean(ending, within=5.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("at", ["kernel", 20.0])
+def test_the_whole_book_on_sigterm_leaves_no_kernel_worker_or_tracker(at, tmp_path):
+    """`jawlab notebook all` on SIGTERM: it ran forever, with the notebook workers, the
+    resource tracker and an ipykernel spinning as orphans."""
+    ending = interrupt([*JAWLAB, "notebook", "all", "--no-html", "-o", str(tmp_path / "all")],
+                       at=at, sig=signal.SIGTERM, wait=120, settle=2.0)
+    _assert_clean(ending, within=5.0)
+
+
+def test_a_worker_ignores_the_terminals_ctrl_c():
+    """A pool worker leaves Ctrl-C to the command (which ends it): otherwise each worker
+    prints its own KeyboardInterrupt traceback."""
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")
+    with ctx.Pool(1, initializer=interrupts.in_worker) as pool:
+        assert pool.apply(signal.getsignal, (signal.SIGINT,)) == signal.SIG_IGN
+        assert pool.apply(signal.getsignal, (signal.SIGTERM,)) == signal.SIG_DFL
+
+
+def test_kill_descendants_ends_a_grandchild_in_a_session_of_its_own():
+    """As a Jupyter kernel started by a notebook worker: killed though it leads a session."""
+    import subprocess
+    import time
+
+    code = ("import subprocess, sys, time\n"
+            "k = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'], "
+            "start_new_session=True)\n"
+            "print(k.pid, flush=True)\ntime.sleep(60)\n")
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    grandchild = int(child.stdout.readline())
+    try:
+        assert interrupts.kill_descendants(child.pid, include_root=True) >= 2
+        child.wait(timeout=5)
+        for _ in range(50):
+            try:
+                with open(f"/proc/{grandchild}/stat") as fh:
+                    state = fh.read().rsplit(")", 1)[1].split()[0]
+            except FileNotFoundError:
+                break
+            if state in ("Z", "X"):
+                break
+            time.sleep(0.1)
+        else:
+            raise AssertionError("the grandchild survived")
+    finally:
+        child.kill()
+        child.wait()
+        child.stdout.close()
