@@ -54,35 +54,178 @@ def notebook_parameters(path: Path) -> dict[str, Parameter]:
     return out
 
 
-# ------------------------------------------------------------------ parameters
-def coerce_value(param: Parameter, text: str) -> Any:
-    """A ``-p KEY VALUE`` string as the type of the parameter's default.
+# ------------------------------------------------------------------ declarations
+@dataclass(frozen=True)
+class Declaration:
+    """What a notebook parameter takes: ``kind`` (``int``, ``float``, ``str``, ``bool`` or
+    ``list`` of ``item``), inclusive bounds ``low``/``high`` (``low_open``: ``low``
+    excluded), ``choices``, ``power_of_two``, ``optional`` (``None`` allowed), and ``rule``:
+    the words of the one-line error (``-p NAME VALUE: give RULE``)."""
 
-    Lists take one item per ``-p`` (so ``-p overrides tmj.stiffness=5e4`` may be repeated);
-    a default of ``None`` takes a Python literal if the text is one, else the text.
-    """
-    default = param.default
-    if isinstance(default, bool):
+    kind: type
+    rule: str
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    choices: tuple[str, ...] | None = None
+    item: type | None = None
+    power_of_two: bool = False
+    optional: bool = False
+
+
+def _sizes(low: int, high: int, what: str) -> Declaration:
+    return Declaration(int, f"{what}, a power of two from {low} to {high}", low=low, high=high,
+                       power_of_two=True)
+
+
+_SEED = Declaration(int, "a seed, an integer from 0 to 2**32 - 1", low=0, high=2**32 - 1)
+_FRACTION = "in (0, 1]"
+#: Every parameter of every notebook (the ``parameters`` cell of ``notebooks/*.ipynb``),
+#: declared once: a test holds each notebook's cell to it.  The sample sizes' upper bounds
+#: keep one notebook run within about the command line's cap on equilibria (2**30,
+#: ``jawlab.cli.MAX_EQUILIBRIA``) at the eight teeth; larger runs belong to
+#: ``jawlab sensitivity ... --allow-large``.
+PARAMETERS: dict[str, Declaration] = {
+    # The model's inputs and where it runs: in every notebook.
+    "params_file": Declaration(str, "a TOML parameter file", optional=True),
+    "overrides": Declaration(list, "KEY=VALUE overrides, comma-separated or one per -p, "
+                             "as given to --set", item=str),
+    "tooth": Declaration(str, "a tooth of the parameter set, e.g. M1"),
+    "solver": Declaration(str, "one of the registered solvers"),  # names: check_values
+    "workers": Declaration(int, "a positive integer or None", low=1, optional=True),
+    "scheduler": Declaration(str, "a dask scheduler address or None", optional=True),
+    # global
+    "morris_r": Declaration(int, "Morris trajectories, an integer from 2 to 1000", low=2,
+                            high=1000),
+    "sobol_n": _sizes(4, 65536, "Sobol' N"),
+    "sobol_s2_n": _sizes(4, 16384, "Sobol' N of the second-order run"),
+    "rule_n_start": _sizes(4, 32768, "the rule's first N"),
+    "rule_n_max": _sizes(4, 32768, "the rule's largest N"),
+    "seed": _SEED,
+    # recruitment
+    "fractions": Declaration(list, f"fractions {_FRACTION}, comma-separated, e.g. "
+                             "0.25,0.5,0.75", item=float, low=0, high=1, low_open=True),
+    "oat_fraction": Declaration(float, f"one fraction {_FRACTION}, e.g. 0.5", low=0, high=1,
+                                low_open=True),
+    "criterion": Declaration(str, "sumsq or minmax", choices=("sumsq", "minmax")),
+    "bite": Declaration(str, "free_shear or straight", choices=("free_shear", "straight")),
+    # validation
+    "kernel_sets": _sizes(2, 4096, "parameter sets"),
+    "kernel_dynamic_sets": Declaration(
+        int, "how many of kernel_sets the dynamic solver solves, an integer from 1 to "
+        "kernel_sets", low=1),
+    "kernel_seed": _SEED,
+}
+
+
+def declaration(name: str) -> Declaration:
+    try:
+        return PARAMETERS[name]
+    except KeyError:
+        raise BookError(f"notebook parameter {name} has no declaration in "
+                        "jawlab.book.notebook_params.PARAMETERS") from None
+
+
+def describe(name: str) -> str:
+    """The declaration in a few words (``jawlab notebook NAME --list-parameters``)."""
+    d = declaration(name)
+    return d.rule
+
+
+def split_items(text: str) -> list[str]:
+    """``text`` split at the commas outside brackets and quotes (an override's value may
+    be a TOML array: ``muscles.masseter.origin=[6,0.3,4.4]``)."""
+    items, depth, quote, part = [], 0, "", []
+    for ch in text:
+        if quote:
+            quote = "" if ch == quote else quote
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "[{(":
+            depth += 1
+        elif ch in "]})":
+            depth -= 1
+        elif ch == "," and depth <= 0:
+            items.append("".join(part).strip())
+            part = []
+            continue
+        part.append(ch)
+    items.append("".join(part).strip())
+    return [i for i in items if i]
+
+
+def _bad(name: str, text: str, d: Declaration) -> UsageError:
+    return UsageError(f"-p {name} {text}: give {d.rule}")
+
+
+def _number(name: str, text: str, kind: type, d: Declaration) -> float | int:
+    import math
+
+    try:
+        value = int(text) if kind is int else float(text)
+    except ValueError:
+        raise _bad(name, text, d) from None
+    if kind is float and not math.isfinite(value):
+        raise _bad(name, text, d)
+    return value
+
+
+def check_value(name: str, value: Any, text: str | None = None) -> None:
+    """Raise :class:`UsageError` (``-p NAME VALUE: give RULE``) unless ``value`` is what
+    the declaration of ``name`` takes."""
+    d = declaration(name)
+    shown = text if text is not None else (
+        ",".join(map(str, value)) if isinstance(value, list) else str(value))
+    if value is None:
+        if not d.optional:
+            raise _bad(name, shown, d)
+        return
+    items = value if d.kind is list else [value]
+    kind = d.item if d.kind is list else d.kind
+    if d.kind is list and (not isinstance(value, list) or (d.item is float and not value)):
+        raise _bad(name, shown, d)
+    for v in items:
+        if kind is float and isinstance(v, int) and not isinstance(v, bool):
+            v = float(v)
+        if not isinstance(v, kind) or (kind is int and isinstance(v, bool)):
+            raise _bad(name, shown, d)
+        if d.choices is not None and v not in d.choices:
+            raise _bad(name, shown, d)
+        if kind in (int, float):
+            if d.low is not None and (v < d.low or (d.low_open and v == d.low)):
+                raise _bad(name, shown, d)
+            if d.high is not None and v > d.high:
+                raise _bad(name, shown, d)
+            if d.power_of_two and (v < 1 or int(v) & (int(v) - 1)):
+                raise _bad(name, shown, d)
+
+
+def coerce_value(param: Parameter, text: str) -> Any:
+    """A ``-p KEY VALUE`` string as its declared type (a list: comma-separated items),
+    checked against the declaration; ``None`` (or ``none``) where it is allowed."""
+    d = declaration(param.name)
+    if d.optional and text.strip() in ("None", "none"):
+        return None
+    if d.kind is bool:
         if text.lower() in {"true", "1", "yes"}:
             return True
         if text.lower() in {"false", "0", "no"}:
             return False
-        raise UsageError(f"-p {param.name}: expected true or false, got {text!r}")
-    if isinstance(default, int | float):
-        try:
-            return type(default)(text) if isinstance(default, float) else int(text)
-        except ValueError:
-            raise UsageError(
-                f"-p {param.name}: expected {type(default).__name__}, got {text!r}") from None
-    if isinstance(default, str):
-        return text
-    if text == "None":
-        return None
-    try:
-        value = ast.literal_eval(text)
-    except (ValueError, SyntaxError):
-        return text
-    return value if isinstance(value, int | float | bool | str) else text
+        raise _bad(param.name, text, d)
+    if d.kind is list:
+        items = split_items(text)
+        value: Any = items
+        if d.item in (int, float):
+            try:
+                value = [_number(param.name, item, d.item, d) for item in items]
+            except UsageError:
+                raise _bad(param.name, text, d) from None
+    elif d.kind in (int, float):
+        value = _number(param.name, text, d.kind, d)
+    else:
+        value = text
+    check_value(param.name, value, text)
+    return value
 
 
 def collect_parameters(
@@ -92,21 +235,23 @@ def collect_parameters(
     params_file: str | None = None,
     sets: Sequence[str] = (),
 ) -> dict[str, Any]:
-    """Parameter values from ``-p KEY VALUE`` pairs, ``--params`` and ``--set``.
+    """Parameter values from ``-p KEY VALUE`` pairs, ``--params`` and ``--set``, each
+    checked against its declaration (:data:`PARAMETERS`).
 
-    Only parameters that differ from the notebook's defaults are returned (papermill
-    injects exactly those).  Unknown names are usage errors.
+    A list parameter takes comma-separated items; given more than once, the items add up
+    (the default is replaced, never extended).  Only parameters given are returned
+    (papermill injects exactly those).  Unknown names are usage errors.
     """
     values: dict[str, Any] = {}
     for key, text in pairs:
         if key not in declared:
             known = ", ".join(declared)
             raise UsageError(f"-p {key}: unknown parameter (known: {known})")
-        param = declared[key]
-        if isinstance(param.default, list):
-            values.setdefault(key, list(param.default)).append(text)
+        value = coerce_value(declared[key], text)
+        if isinstance(value, list) and isinstance(values.get(key), list):
+            values[key] = [*values[key], *value]
         else:
-            values[key] = coerce_value(param, text)
+            values[key] = value
     if params_file is not None:
         values["params_file"] = params_file
     if sets:
@@ -126,6 +271,14 @@ def check_values(values: Mapping[str, Any], defaults: Mapping[str, Parameter],
     def value(name: str) -> Any:
         return values[name] if name in values else defaults[name].default
 
+    for name, given in values.items():
+        check_value(name, given)
+    # Bounds that one parameter sets another (only where the notebook has both).
+    for low, high in (("rule_n_start", "rule_n_max"), ("kernel_dynamic_sets", "kernel_sets")):
+        if low in defaults and high in defaults and value(low) > value(high):
+            shown = low if low in values else high
+            raise UsageError(f"-p {shown} {value(shown)}: {low} ({value(low)}) must be at most "
+                             f"{high} ({value(high)})")
     params = load_params(value("params_file"), value("overrides"))  # ParameterError -> exit 2
     params.tooth(value("tooth"))
     if value("solver") not in solvers:

@@ -35,7 +35,12 @@ from jawlab.book.execute_notebooks import (
     execute_notebook,
     print_timing,
 )
-from jawlab.book.notebook_params import check_values, collect_parameters, notebook_parameters
+from jawlab.book.notebook_params import (
+    check_values,
+    collect_parameters,
+    describe,
+    notebook_parameters,
+)
 from jawlab.book.pages import (
     TABLE_DIR,  # the CSVs the notebooks write, next to each executed notebook
 )
@@ -244,8 +249,9 @@ def add_notebook_command(sub: argparse._SubParsersAction, solvers: Sequence[str]
     p.add_argument("name", metavar="NAME", help="notebook name (e.g. peaks) or 'all'")
     p.add_argument("-p", "--parameter", dest="pairs", nargs=2, action="append", default=[],
                    metavar=("KEY", "VALUE"),
-                   help="set a notebook parameter (repeatable; list parameters such as "
-                   "overrides take one item per -p)")
+                   help="set a notebook parameter (repeatable; a list parameter such as "
+                   "fractions or overrides takes comma-separated items, and repeated -p add "
+                   "items; --list-parameters shows what each takes)")
     p.add_argument("--params", metavar="FILE",
                    help="TOML parameter file, sets params_file (default: none)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
@@ -278,7 +284,8 @@ def cmd_notebook(args: argparse.Namespace) -> None:
         for n in names:
             print(f"{n}:")
             for prm in declared[n].values():
-                print(f"  {prm.name} = {prm.default!r}" + (f"  # {prm.help}" if prm.help else ""))
+                print(f"  {prm.name} = {prm.default!r}" + (f"  # {prm.help}" if prm.help else "")
+                      + f" [{describe(prm.name)}]")
         return
     known = {k: v for d in declared.values() for k, v in d.items()}
     values = collect_parameters(known, args.pairs, params_file=args.params, sets=args.sets)
