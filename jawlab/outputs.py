@@ -286,6 +286,8 @@ class OutputSet:
         try:
             (self._staging / MANIFEST_NAME).write_text(manifest)
             for name in staged:  # flushed to disk before any is renamed into place
+                if (self._staging / name).is_dir():
+                    continue  # a folder of files (a rerun's tables/, html/): moved whole
                 with open(self._staging / name, "rb") as fh:
                     os.fsync(fh.fileno())
         except OSError as exc:
@@ -293,7 +295,11 @@ class OutputSet:
                               f"; nothing was written to {self.path}") from None
         with _signals_held():
             for name in staged:
-                os.replace(self._staging / name, self.path / name)
+                target = self.path / name
+                if (self._staging / name).is_dir() and target.is_dir() and not target.is_symlink():
+                    # The earlier run's folder moves into the staging folder (removed with it).
+                    os.replace(target, self._staging / f".replaced-{name}")
+                os.replace(self._staging / name, target)
             os.replace(self._staging / MANIFEST_NAME, self.path / MANIFEST_NAME)
             self._created = []  # written: keep the folder
         left = [name for name in previous if name not in staged and (self.path / name).exists()]

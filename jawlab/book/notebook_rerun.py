@@ -56,7 +56,7 @@ from jawlab.book.sources import (
 )
 from jawlab.book.supplement import MODEL_DIR, archive_name, write_supplement
 from jawlab.errors import BookError, UsageError
-from jawlab.outputs import check_out_dir, make_out_dir
+from jawlab.outputs import OutputSet, check_out_dir
 
 
 def _rerun_config(root: Path, staging: Path, label: str, *, whole_book: bool) -> None:
@@ -100,7 +100,7 @@ Their rerun values are on the pages, and in the table's download.
 def rerun(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, Any]],
           outdir: Path, *, html: bool = True, label: str = "",
           record: Mapping[str, Any] | None = None, baseline: Path | None = None,
-          command: str | None = None) -> Path | None:
+          command: str | None = None, out: OutputSet | None = None) -> Path | None:
     """Execute ``names`` with per-notebook ``values`` into ``outdir`` (in dependency order,
     sharing the results store ``outdir/cache`` or ``$JAWLAB_CACHE``); then (``html``) build
     their pages into ``outdir/html`` (from sources staged in ``outdir/.pages``, kept so that
@@ -112,21 +112,45 @@ def rerun(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, An
     headline numbers (:data:`jawlab.book.headline.PAGES`) end with them beside the paper's
     parameters' (computed where cheap, else read from ``baseline``, the tables folder of a
     default build or rerun), and ``outdir/provenance.json`` records it (its ``"rerun"``).
+
+    The outputs are one set (:class:`jawlab.outputs.OutputSet`; ``out``: one already
+    claimed, else ``outdir`` is claimed here): everything is written into a staging folder
+    inside ``outdir`` and renamed into place only once complete, so an interrupted or failed
+    rerun leaves an earlier run's files as they were; a second run into the same folder
+    meanwhile refuses, naming this one's PID.  The results store is not part of the set.
     """
-    make_out_dir(outdir, "-o")
+    for n in names:
+        if (outdir / f"{n}.ipynb").resolve().parent == (root / NOTEBOOK_DIR).resolve():
+            raise UsageError(f"-o {outdir}: would overwrite the committed notebooks")
+    claimed = out is None
+    if out is None:
+        out = OutputSet(outdir, "-o").claim()
+    try:
+        with out.writing():
+            return _rerun_into(root, names, values, outdir, out.staging, html=html,
+                               label=label, record=record, baseline=baseline,
+                               command=command)
+    finally:
+        if claimed:
+            out.release()
+
+
+def _rerun_into(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, Any]],
+                outdir: Path, stage: Path, *, html: bool, label: str,
+                record: Mapping[str, Any] | None, baseline: Path | None,
+                command: str | None) -> Path | None:
+    """:func:`rerun`'s work, written into ``stage`` (moved to ``outdir`` afterwards)."""
     record = dict(record or edition.inputs_record({}, {}))
     changed = edition.is_changed(record)
     whole_book = set(names) == set(notebook_names(root))
     present = None if whole_book else {f"{NOTEBOOK_DIR}/{n}" for n in names} | {
         REFERENCES_PAGE}
     titles = page_titles(root)
-    sources = outdir / ".sources"  # the notebooks as this rerun executes them
+    sources = stage / ".sources"  # the notebooks as this rerun executes them
     shutil.rmtree(sources, ignore_errors=True)
     jobs = []
     for n in names:
-        dst = outdir / f"{n}.ipynb"
-        if dst.resolve().parent == (root / NOTEBOOK_DIR).resolve():
-            raise UsageError(f"-o {outdir}: would overwrite the committed notebooks")
+        dst = stage / f"{n}.ipynb"
         tail = []
         if changed and n in headline.PAGES:
             tail = headline.side_by_side_cells(
@@ -154,7 +178,7 @@ def rerun(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, An
                                chapters_seconds=seconds, rerun=record)
     if command:
         facts["rebuild_command"] = command
-    facts_path = provenance.write(outdir / "provenance.json", facts)
+    facts_path = provenance.write(stage / "provenance.json", facts)
     for src, dst, params in jobs:
         if dst.stem == PROVENANCE_PAGE:
             error, took = execute_notebook(
@@ -164,7 +188,7 @@ def rerun(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, An
                 raise BookError(error)
     if not html:
         return None
-    work = outdir / ".pages"
+    work = stage / ".pages"
     shutil.rmtree(work, ignore_errors=True)
     # The staged sources and the Sphinx build stay in OUTDIR/.pages.
     staging = work / "src"
@@ -181,31 +205,36 @@ def rerun(root: Path, names: Sequence[str], values: Mapping[str, Mapping[str, An
     for _, dst, _ in jobs:
         shutil.copy2(dst, nb_dir / dst.name)
     for folder in (TABLE_DIR, MODEL_DIR):  # what the pages offer for download
-        if (outdir / folder).is_dir():
-            shutil.copytree(outdir / folder, nb_dir / folder, dirs_exist_ok=True)
+        if (stage / folder).is_dir():
+            shutil.copytree(stage / folder, nb_dir / folder, dirs_exist_ok=True)
     archive = None
     if whole_book:  # the whole book rerun: its own supplement archive, linked as in a build
         archive = archive_name(rerun=edition.record_hash(record) if changed else None)
     _stage_rerun_pages(staging, record if changed else None, present=present, titles=titles,
                        archive=archive)
     if archive is not None:
-        stage_supplement(staging, write_supplement(root, staging, facts_path, outdir / archive))
+        stage_supplement(staging, write_supplement(root, staging, facts_path, stage / archive))
     built, output = jupyter_book(staging, work, strict=False,
-                                 log=outdir / "jupyter-book.log")
-    target = outdir / "html"
+                                 log=stage / "jupyter-book.log")
+    target = stage / "html"
     shutil.rmtree(target, ignore_errors=True)
     shutil.move(built, target)  # the pages; the sources the log names stay in .pages
-    log = outdir / "jupyter-book.log"
+    log = stage / "jupyter-book.log"
     text = log.read_text("utf-8")
-    # Sphinx names the output folder absolutely or relative to the working directory.
-    for where in {str(built), os.path.relpath(built)}:
-        text = text.replace(where, str(target))
+    # Sphinx names the output folder absolutely or relative to the working directory; the
+    # log names the folders where they will be once the set is in place.
+    final = outdir / "html"
+    for where in sorted({str(built), os.path.relpath(built)}, key=len, reverse=True):
+        text = text.replace(where, str(final))
+    for where in sorted({str(stage.resolve()), str(stage), os.path.relpath(stage)}, key=len,
+                        reverse=True):
+        text = text.replace(where, str(outdir))
     log.write_text(text, "utf-8")
     warnings = sum("WARNING" in line for line in output.splitlines())
     if warnings:
         print(f"jawlab: {warnings} warning(s) while building the pages; see "
               f"{outdir / 'jupyter-book.log'}", file=sys.stderr)
-    return target
+    return outdir / "html"
 
 
 def _stage_rerun_pages(staging: Path, record: Mapping[str, Any] | None, *,
@@ -295,15 +324,18 @@ def cmd_notebook(args: argparse.Namespace) -> None:
     record = edition.inputs_record(
         per_notebook, {n: {k: p.default for k, p in declared[n].items()} for n in names})
     outdir = check_out_dir(args.output, "-o")
+    out = OutputSet(outdir, "-o").claim()  # a second run into it refuses, naming this PID
     label = "; ".join(
         ", ".join(map(str, v)) if isinstance(v, list) else f"{k}={v}" for k, v in values.items()
     ) or "defaults"
     try:
         html = rerun(root, names, per_notebook, outdir, html=not args.no_html, label=label,
-                     record=record, baseline=baseline, command=_command(args))
+                     record=record, baseline=baseline, command=_command(args), out=out)
     except BookError as exc:
         print(f"jawlab: error: {exc}", file=sys.stderr)
         raise SystemExit(1) from None
+    finally:
+        out.release()
     for n in names:
         print(outdir / f"{n}.ipynb")
     if html is not None:
