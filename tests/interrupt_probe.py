@@ -110,7 +110,8 @@ class Ending:
 
     def summary(self) -> str:
         sec = "timeout" if self.seconds is None else f"{self.seconds:.2f} s"
-        return (f"exit {self.returncode}, {sec}, {len(self.stderr)} stderr line(s), "
+        return (f"exit {self.returncode}, {sec}, {len(self.stderr)} stderr line(s) "
+                f"({len(self.after)} after the signal), "
                 f"{len(self.survivors)} survivor(s)"
                 + ("" if self.sent else " (ended before the signal)")
                 + (f": {list(self.survivors.values())}" if self.survivors else "")
