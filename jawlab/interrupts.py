@@ -7,11 +7,11 @@ that time (and die silently with status -15 for a SIGTERM).
 
 * While the command starts (imports, parsing its arguments: nothing to clean up yet) a
   signal prints ``jawlab: interrupted`` and exits 130 at once.
-* Once it runs (:func:`running`), the first signal raises :class:`KeyboardInterrupt` in
-  the main thread, so that output folders are unlocked and staging files removed on the
-  way out; the command line catches it, ends every process this one started
+* Once it runs (:func:`running`), the first signal ends every process this one started
   (:func:`kill_descendants`: local workers, Jupyter kernels, which run in sessions of their
-  own, the multiprocessing resource tracker) and prints the one line.  If that has not
+  own, the multiprocessing resource tracker) and raises :class:`KeyboardInterrupt` in the
+  main thread, so that output folders are unlocked and staging files removed on the way
+  out; the command line catches it and prints the one line.  If that has not
   ended the process within :data:`GRACE` seconds (a library that swallowed the exception,
   a cleanup that blocks) a watchdog thread does it; later signals are ignored meanwhile.
 
@@ -144,6 +144,9 @@ def _on_signal(signum, frame) -> None:
         return  # the first one is being handled; the watchdog ends it if it stalls
     if _state["owned"]:
         _watchdog()
+        # The children end now, not after the unwinding: a library's cleanup that waits
+        # for them (papermill asking its kernel to shut down) then returns at once.
+        kill_descendants()
     raise KeyboardInterrupt
 
 

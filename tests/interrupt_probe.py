@@ -196,8 +196,9 @@ CASES = {
     # name: (arguments after `jawlab`, moments)
     "import": (["peaks", "--teeth", "M1"], [0.05, 0.2, 0.5]),
     "oat-static": (["sensitivity", "oat", "--solver", "static", "--workers", "2",
-                    "--out", "{tmp}/oat"], [1.0, 3.0, "progress"]),
-    "sweep-static": (["sweep", "--solver", "static", "--workers", "2", "-o", "{tmp}/sweep"],
+                    "--out", "{tmp}/oat", "--cache", "{tmp}/cache"], [1.0, 3.0, "progress"]),
+    "sweep-static": (["sweep", "--solver", "static", "--workers", "2", "-o", "{tmp}/sweep",
+                      "--cache", "{tmp}/cache"],
                      [1.0, 3.0, "progress"]),
     "notebook-one": (["notebook", "peaks", "--no-html", "-o", "{tmp}/nb"], [1.0, "kernel", 8.0]),
     "notebook-all": (["notebook", "all", "--no-html", "-o", "{tmp}/nball"], [1.0, "kernel", 20.0]),

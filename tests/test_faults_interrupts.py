@@ -70,7 +70,8 @@ def test_local_workers_end_within_three_seconds(sig, tmp_path):
     done: the chunks still running are not finished first (they took 17-24 s), and no
     worker survives."""
     ending = interrupt([*JAWLAB, "sensitivity", "oat", "--solver", "static", "--workers", "2",
-                        "--out", str(tmp_path / "oat")], at="progress", sig=SIGNALS[sig],
+                        "--out", str(tmp_path / "oat"), "--cache", str(tmp_path / "cache")],
+                       at="progress", sig=SIGNALS[sig],
                        wait=120)
     _assert_clean(ending, within=3.0)
     assert not (tmp_path / "oat" / "table4.csv").exists()
@@ -80,7 +81,8 @@ def test_local_workers_end_within_three_seconds(sig, tmp_path):
 @pytest.mark.parametrize("at", [1.0, 3.0, "progress"])
 def test_a_sweep_on_static_workers_ends_within_three_seconds(at, tmp_path):
     ending = interrupt([*JAWLAB, "sweep", "--solver", "static", "--workers", "2", "-o",
-                        str(tmp_path / "sweep")], at=at, sig=signal.SIGINT, wait=120)
+                        str(tmp_path / "sweep"), "--cache", str(tmp_path / "cache")], at=at,
+                       sig=signal.SIGINT, wait=120)
     _assert_clean(ending, within=3.0)
 
 
@@ -144,3 +146,16 @@ def test_kill_descendants_ends_a_grandchild_in_a_session_of_its_own():
         child.kill()
         child.wait()
         child.stdout.close()
+
+
+def test_a_swallowed_interrupt_still_ends_the_command_in_time():
+    """A library that catches KeyboardInterrupt and carries on (or a cleanup that blocks):
+    the watchdog ends the command GRACE seconds after the signal, with the one line."""
+    code = ("import time\nfrom jawlab import interrupts\n"
+            "interrupts.install('jawlab', owned=True)\ninterrupts.running()\n"
+            "print('ready', flush=True)\n"
+            "while True:\n"
+            "    try:\n        time.sleep(60)\n"
+            "    except KeyboardInterrupt:\n        pass\n")
+    ending = interrupt([sys.executable, "-c", code], at=1.0, sig=signal.SIGTERM, wait=30)
+    _assert_clean(ending, within=interrupts.GRACE + 1.0)
