@@ -265,6 +265,7 @@ def test_stiffness_measured_on_mujoco_is_the_analytic_one(params):
     unloaded pose equal the analytic stiffness (springs, plus the muscles' follower-force
     terms when active), for the idle jaw and under load."""
     from jawlab.solvers import kernel
+    from jawlab.solvers.kernel.forces import _wrench_at
     from jawlab.solvers.static import rest_stiffness
 
     jaw = CompiledJaw(params, "C1")
@@ -272,6 +273,6 @@ def test_stiffness_measured_on_mujoco_is_the_analytic_one(params):
     measured = rest_stiffness([jaw], rows)[0]
     packed = kernel.pack_params(params, "C1")
     for act, k in zip(rows, measured, strict=True):
-        _, jac = kernel._wrench_at(packed, act, np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))
+        _, jac = _wrench_at(packed, act, np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))
         np.testing.assert_allclose(k, -jac, rtol=1e-4, atol=1e-4 * np.abs(jac).max())
     assert np.abs(measured[2] - measured[0]).max() > 1e-3 * np.abs(measured[0]).max()

@@ -1,0 +1,78 @@
+"""How the kernel is compiled: numba's flags, and an on-disk cache that knows the kernel
+is several files.
+
+numba caches each ``cache=True`` function next to its source file and holds the cache
+fresh while that one file is unchanged; the functions it calls from other files are
+compiled into it, so by numba's own rule an edit to :mod:`~jawlab.solvers.kernel.forces`
+would leave the batch loops of :mod:`~jawlab.solvers.kernel.batch` running the old
+physics from the cache (numba's documented limit: changes in other files are not
+seen).  The kernel's functions are therefore cached under a stamp of every source the
+compiled code reads (this package and the modules whose constants it bakes in, below),
+so an edit to any of them recompiles the kernel in the next process.
+
+Every module of the package takes :func:`njit` from here, so the stamp is in place
+before the first function is compiled.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numba
+from numba.core import caching
+
+#: fused multiply-add only: no reassociation, NaN and inf kept
+_FAST = {"contract"}
+#: the lanes' maps (:mod:`jawlab.solvers.kernel.lanes`): also numpy's error model, so a
+#: division by zero is inf rather than a branch to raise
+_VEC = {"cache": True, "fastmath": _FAST, "error_model": "numpy", "_nrt": False}
+
+_HERE = Path(__file__).resolve().parent
+_SOLVERS = _HERE.parent
+#: Sources outside this package whose values the compiled code holds as constants:
+#: the rotation limit, the muscles' and actuators' number and order.
+_BAKED_IN = (_SOLVERS / "checks.py", _SOLVERS.parent / "model" / "params.py",
+             _SOLVERS.parent / "model" / "patterns.py")
+
+
+def _sources_stamp() -> str:
+    """SHA-256 over the kernel's sources (file names and contents, in name order)."""
+    digest = hashlib.sha256()
+    for path in sorted(_HERE.glob("*.py")) + list(_BAKED_IN):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+SOURCES_STAMP = _sources_stamp()
+
+
+def _stamped(base: type) -> type:
+    """``base`` (a numba cache locator) for this package's files only, with
+    :data:`SOURCES_STAMP` added to its per-file source stamp."""
+
+    class Locator(base):
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if Path(py_file).resolve().parent != _HERE:
+                return None
+            return super().from_function(py_func, py_file)
+
+        def get_source_stamp(self):
+            return (super().get_source_stamp(), SOURCES_STAMP)
+
+    Locator.__name__ = Locator.__qualname__ = f"KernelStamped{base.__name__}"
+    return Locator
+
+
+#: numba's file-backed locators, each stamped, tried before numba's own (which still
+#: serve every other package).
+LOCATORS = tuple(_stamped(base) for base in (caching.UserProvidedCacheLocator,
+                                              caching.InTreeCacheLocator,
+                                              caching.UserWideCacheLocator))
+_chain = caching.CacheImpl._locator_classes
+if not any(getattr(c, "__name__", "").startswith("KernelStamped") for c in _chain):
+    _chain[:0] = LOCATORS
+
+njit = numba.njit

@@ -1,0 +1,180 @@
+"""The forces on the mandible and their Jacobian, the physics every path of the kernel
+shares (the reference Newton, the tangent steps of MuJoCo's static solver, and the
+linear parts of the fast path; :mod:`jawlab.solvers.kernel.lanes` writes the same
+terms out for the fast path's muscles).
+
+Physics (identical to :mod:`jawlab.model.mjcf` and :mod:`jawlab.solvers.balance`)
+--------------------------------------------------------------------
+The mandible is one rigid body with pose ``(t, R)``: translation of the centre of
+mass from its unloaded position ``c0`` and rotation ``R`` from the unloaded
+orientation.  A mandible point with unloaded position ``p0`` has lever arm
+``r = R (p0 - c0)`` and world position ``p = c0 + t + r``.  Forces on the mandible:
+
+* muscle k: ``a_k F_k u`` with ``u`` the unit vector from the (moving) insertion
+  to the (fixed) origin;
+* the two TMJs and the food: zero-rest-length isotropic springs ``-K (p - p0)``;
+* the weight ``m g`` along -y at the centre of mass.
+
+Equilibrium is zero net force and zero net moment about the centre of mass, six
+equations in six unknowns.  Newton's method works in ``(t, dtheta)`` with the
+rotation updated multiplicatively, ``R <- expm(skew(dtheta)) R`` (kept as a unit
+quaternion), so the kinematics are exact at any rotation; the Jacobian is
+analytic.  Writing ``dF = -A dp`` for one point force (``A = K I`` for a spring,
+``A = (a F / L)(I - u u^T)`` for a muscle of length ``L``) and ``dp = dt - S_r dtheta``
+with ``S_r = skew(r)``, its contribution to the Jacobian of (force, moment) is::
+
+    dF/dt = -A        dF/dtheta = A S_r
+    dM/dt = -S_r A    dM/dtheta = S_F S_r + S_r A S_r
+
+and ``dM/dt = (dF/dtheta)^T`` because ``A`` is symmetric and ``S_r`` skew.  The
+term ``S_F S_r`` (the force turning with the body) makes the Jacobian
+non-symmetric, as the muscles are follower forces.
+
+Where a force law lives
+-----------------------
+A point force enters through two functions: its force at the current pose and its
+stiffness ``A``, written into the wrench and Jacobian by :func:`_add_point` in the
+form ``A = alpha (I - u u^T)``.  The springs' law (the two TMJs and the food) is
+:func:`_spring_law`, one source compiled twice: plain for the reference paths and with
+fused multiply-add for the fast path (:data:`_spring_law_fast`), so both see the same
+law with the rounding each had before; :func:`_spring_kinematics` applies it to a
+spring point of the fast path, :func:`_wrench` to every point of the reference paths
+and :func:`_spring_force` reports it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from jawlab.solvers.kernel._jit import _FAST, njit
+from jawlab.solvers.kernel.layout import (
+    _G_COM,
+    _G_FORCE,
+    _G_K,
+    _G_ORIGIN,
+    _G_R0,
+    _G_WEIGHT,
+    _N_GEOM,
+    _N_POINTS,
+    N_ACTUATORS,
+    _expand,
+)
+from jawlab.solvers.kernel.pose import _quat_to_mat
+
+
+@njit(cache=True, _nrt=False)
+def _add_point(g, jac, want_jac, rx, ry, rz, fx, fy, fz, alpha, ux, uy, uz):
+    """Add one point force ``F`` at lever arm ``r`` to the wrench ``g`` and, if asked,
+    its stiffness to ``jac`` (see the module docstring).
+
+    ``dF = -alpha (I - u u^T) dp``: ``u = 0`` gives an isotropic spring of stiffness
+    ``alpha``; a muscle has ``alpha = force / length`` and its unit vector ``u``.
+    Only the three blocks ``dF/dt``, ``dF/dtheta`` and ``dM/dtheta`` are written;
+    ``dM/dt`` is the transpose of ``dF/dtheta`` and filled in by :func:`_wrench`.
+    """
+    g[0] += fx
+    g[1] += fy
+    g[2] += fz
+    g[3] += ry * fz - rz * fy
+    g[4] += rz * fx - rx * fz
+    g[5] += rx * fy - ry * fx
+    if not want_jac:
+        return
+    r = (rx, ry, rz)
+    f = (fx, fy, fz)
+    u = (ux, uy, uz)
+    w = (ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux)  # r x u
+    fr = fx * rx + fy * ry + fz * rz
+    rr = rx * rx + ry * ry + rz * rz
+    # skew(r) row by row
+    s = ((0.0, -rz, ry), (rz, 0.0, -rx), (-ry, rx, 0.0))
+    for i in range(3):
+        for j in range(3):
+            d = 1.0 if i == j else 0.0
+            # dF/dt = -A with A = alpha (I - u u^T)
+            jac[i, j] -= alpha * (d - u[i] * u[j])
+            # dF/dtheta = A S_r = alpha (S_r + u w^T), since u^T S_r = -w^T
+            jac[i, 3 + j] += alpha * (s[i][j] + u[i] * w[j])
+            # dM/dtheta = S_F S_r + S_r A S_r = r F^T - (F.r) I + alpha (S_r^2 + w w^T)
+            jac[3 + i, 3 + j] += (
+                r[i] * f[j] - fr * d + alpha * (r[i] * r[j] - rr * d + w[i] * w[j])
+            )
+
+
+@njit(cache=True, _nrt=False)
+def _wrench(geom, act, t, rot, g, jac, want_jac):
+    """Net force (N) and moment about the centre of mass (N m) on the mandible at pose
+    ``(t, rot)`` into ``g[0:6]``; with ``want_jac`` also their Jacobian (6, 6) with
+    respect to ``(t, dtheta)`` into ``jac[:, 0:6]``."""
+    for i in range(6):
+        g[i] = 0.0
+        if want_jac:
+            for j in range(6):
+                jac[i, j] = 0.0
+    g[1] = -geom[_G_WEIGHT]
+    tx, ty, tz = t[0], t[1], t[2]
+    cx, cy, cz = geom[_G_COM] + tx, geom[_G_COM + 1] + ty, geom[_G_COM + 2] + tz
+    for k in range(_N_POINTS):
+        is_muscle = k < N_ACTUATORS
+        if is_muscle and act[k] == 0.0:  # an idle muscle adds neither force nor stiffness
+            continue
+        b = _G_R0 + 3 * k
+        x0, y0, z0 = geom[b], geom[b + 1], geom[b + 2]
+        rx = rot[0] * x0 + rot[1] * y0 + rot[2] * z0
+        ry = rot[3] * x0 + rot[4] * y0 + rot[5] * z0
+        rz = rot[6] * x0 + rot[7] * y0 + rot[8] * z0
+        if is_muscle:
+            o = _G_ORIGIN + 3 * k
+            dx = geom[o] - (cx + rx)
+            dy = geom[o + 1] - (cy + ry)
+            dz = geom[o + 2] - (cz + rz)
+            inv_length = 1.0 / np.sqrt(dx * dx + dy * dy + dz * dz)
+            force = act[k] * geom[_G_FORCE + k]
+            ux, uy, uz = dx * inv_length, dy * inv_length, dz * inv_length
+            _add_point(g, jac, want_jac, rx, ry, rz, force * ux, force * uy, force * uz,
+                       force * inv_length, ux, uy, uz)
+        else:
+            stiff = geom[_G_K + k - N_ACTUATORS]
+            # the spring's stretch p - p0 = t + r - r0
+            _add_point(g, jac, want_jac, rx, ry, rz, -stiff * (tx + rx - x0),
+                       -stiff * (ty + ry - y0), -stiff * (tz + rz - z0), stiff, 0.0, 0.0, 0.0)
+    if want_jac:
+        for i in range(3):
+            for j in range(3):
+                jac[3 + i, j] = jac[j, 3 + i]
+
+
+@njit(cache=True, fastmath=_FAST, _nrt=False)
+def _spring_kinematics(geom, k, tx, ty, tz, rot):
+    """Lever arm and force of spring point ``k`` (a condyle or the bite point)."""
+    b = _G_R0 + 3 * k
+    x0, y0, z0 = geom[b], geom[b + 1], geom[b + 2]
+    rx = rot[0] * x0 + rot[1] * y0 + rot[2] * z0
+    ry = rot[3] * x0 + rot[4] * y0 + rot[5] * z0
+    rz = rot[6] * x0 + rot[7] * y0 + rot[8] * z0
+    stiff = geom[_G_K + k - N_ACTUATORS]
+    return (rx, ry, rz, -stiff * (tx + rx - x0), -stiff * (ty + ry - y0),
+            -stiff * (tz + rz - z0), stiff)
+
+
+@njit(cache=True, _nrt=False)
+def _spring_force(geom, t, rot, point, out):
+    """Force (N) the spring end ``point`` exerts on the skull/food: ``K (p - p0)``."""
+    b = _G_R0 + 3 * point
+    stiff = geom[_G_K + point - N_ACTUATORS]
+    for i in range(3):
+        r = rot[3 * i] * geom[b] + rot[3 * i + 1] * geom[b + 1] + rot[3 * i + 2] * geom[b + 2]
+        out[i] = stiff * (t[i] + r - geom[b + i])
+
+
+@njit(cache=True)
+def _wrench_at(p, act, t, q):
+    """Net wrench (6,) and Jacobian (6, 6) at pose ``(t, q)`` for one packed vector
+    (a test hook for the analytic Jacobian)."""
+    geom = np.empty(_N_GEOM)
+    _expand(p, geom)
+    rot = np.empty(9)
+    _quat_to_mat(q, rot)
+    g, jac = np.empty(6), np.empty((6, 7))
+    _wrench(geom, act, t, rot, g, jac, True)
+    return g, jac[:, :6].copy()
