@@ -12,6 +12,8 @@ from jawlab.model.directions import DIRECTIONS, LOCATIONS, directional
 from jawlab.model.params import DEFAULT_TEETH, MUSCLE_NAMES, ParameterError, default_params
 from jawlab.model.patterns import activations
 from jawlab.solvers import kernel
+# White-box tests of the kernel's parts, each from the module it lives in.
+from jawlab.solvers.kernel import batch, fast, forces, lanes, layout, pose
 from jawlab.solvers.balance import net_wrench
 from jawlab.solvers.static import solve_static_many
 
@@ -87,7 +89,7 @@ def test_jacobian_matches_finite_differences(params):
     act = rng.uniform(0.2, 1.0, 8)
     t = rng.uniform(-2e-3, 2e-3, 3)
     q = rotvec_to_quat(rng.uniform(-0.08, 0.08, 3)[None])[0]
-    _, jac = kernel._wrench_at(p, act, t, q)
+    _, jac = forces._wrench_at(p, act, t, q)
     fd = np.empty((6, 6))
     for j in range(6):
         delta = np.zeros(6)
@@ -97,7 +99,7 @@ def test_jacobian_matches_finite_differences(params):
             dq = rotvec_to_quat(sign * delta[None, 3:])[0]
             w1, v1, w2, v2 = dq[0], dq[1:], q[0], q[1:]
             moved = np.concatenate([[w1 * w2 - v1 @ v2], w1 * v2 + w2 * v1 + np.cross(v1, v2)])
-            return kernel._wrench_at(p, act, t + sign * delta[:3], moved)[0]
+            return forces._wrench_at(p, act, t + sign * delta[:3], moved)[0]
 
         fd[:, j] = (at(1.0) - at(-1.0)) / 2e-7
     scale = np.abs(jac).max(axis=1, keepdims=True)
@@ -238,22 +240,22 @@ def test_fast_jacobian_equals_reference_jacobian(params):
     """The outer-product Jacobian of the fast path equals the term-by-term one."""
     rng = np.random.default_rng(5)
     p = kernel.pack_params(params, "M1")
-    geom = np.empty(kernel._N_GEOM)
-    kernel._expand(p, geom)
+    geom = np.empty(layout._N_GEOM)
+    layout._expand(p, geom)
     for _ in range(5):
         act = rng.uniform(0.0, 1.0, 8) * (rng.uniform(size=8) < 0.7)
         t = rng.uniform(-2e-3, 2e-3, 3)
         q = rotvec_to_quat(rng.uniform(-0.2, 0.2, 3)[None])[0]
-        g_ref, jac_ref = kernel._wrench_at(p, act, t, q)
+        g_ref, jac_ref = forces._wrench_at(p, act, t, q)
         rot = np.empty(9)
-        kernel._quat_to_mat(q, rot)
-        lanes = np.empty(kernel._N_LANES)
-        kernel._lanes_init(geom, lanes)
-        kernel._lanes_act(lanes, act)
+        pose._quat_to_mat(q, rot)
+        scratch = np.empty(lanes._N_LANES)
+        lanes._lanes_init(geom, scratch)
+        lanes._lanes_act(scratch, act)
         g, jac = np.empty(6), np.empty((6, 7))
-        kernel._wrench_jac(geom, lanes, t, rot, g, jac)
+        lanes._wrench_jac(geom, scratch, t, rot, g, jac)
         g_only = np.empty(6)
-        kernel._wrench_only(geom, lanes, t, rot, g_only)
+        lanes._wrench_only(geom, scratch, t, rot, g_only)
         scale = np.abs(jac_ref).max()
         np.testing.assert_allclose(jac[:, :6], jac_ref, rtol=0, atol=1e-12 * scale)
         np.testing.assert_allclose(g, g_ref, rtol=0, atol=1e-12 * np.abs(g_ref).max())
@@ -263,13 +265,13 @@ def test_fast_jacobian_equals_reference_jacobian(params):
 def test_linear_parts_give_the_unloaded_jacobian(params):
     """The per-set linear parts weighted by an activation are J and g at the unloaded pose."""
     p = kernel.pack_params(params, "P3")
-    geom = np.empty(kernel._N_GEOM)
-    kernel._expand(p, geom)
-    lin = np.empty((kernel._N_LIN, 6, 7))
-    kernel._linearise(geom, lin)
+    geom = np.empty(layout._N_GEOM)
+    layout._expand(p, geom)
+    lin = np.empty((fast._N_LIN, 6, 7))
+    fast._linearise(geom, lin)
     act = np.array([0.3, 1.0, 0.0, 0.7, 1.0, 0.2, 0.0, 0.9])
     combined = lin[0] + np.tensordot(act, lin[1:], axes=1)
-    g, jac = kernel._wrench_at(p, act, np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))
+    g, jac = forces._wrench_at(p, act, np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))
     np.testing.assert_allclose(combined[:, :6], jac, rtol=0, atol=1e-12 * np.abs(jac).max())
     np.testing.assert_allclose(combined[:, 6], g, rtol=0, atol=1e-12 * np.abs(g).max())
 
@@ -298,20 +300,20 @@ def test_turned_over_root_is_refused(params):
     p[:, kernel.LAYOUT["tmj.stiffness"]] *= 1e-4
     p[:, kernel.LAYOUT["food.stiffness"]] *= 1e-4
     act = activations()
-    geom = np.empty(kernel._N_GEOM)
-    kernel._expand(p[0], geom)
-    lin = np.empty((kernel._N_LIN, 6, 7))
-    kernel._linearise(geom, lin)
+    geom = np.empty(layout._N_GEOM)
+    layout._expand(p[0], geom)
+    lin = np.empty((fast._N_LIN, 6, 7))
+    fast._linearise(geom, lin)
     t, q, rot = np.empty(3), np.empty(4), np.empty(9)
     g, jac, dx = np.empty(6), np.empty((6, 7)), np.empty(6)
     perm = np.empty(6, dtype=np.int64)
-    lanes = np.empty(kernel._N_LANES)
-    kernel._lanes_init(geom, lanes)
+    scratch = np.empty(lanes._N_LANES)
+    lanes._lanes_init(geom, scratch)
     refused = 0
     for row in act:
         for reference in (False, True):
-            status = kernel._case(geom, lin.reshape(kernel._N_LIN, 42), lanes, row,
-                                  kernel.MAX_ITER, reference, t, q, rot, g, jac, perm, dx)
+            status = batch._case(geom, lin.reshape(fast._N_LIN, 42), scratch, row,
+                                 kernel.MAX_ITER, reference, t, q, rot, g, jac, perm, dx)
             angle = 2 * np.arccos(min(1.0, abs(q[0])))
             if status >= 0:
                 assert angle <= kernel.MAX_ROTATION
@@ -330,17 +332,55 @@ def test_unpivoted_lu_solves_and_refuses_unfit_pivots():
     jac = -(m @ m.T + 6 * np.eye(6)) + 0.1 * rng.normal(size=(6, 6))
     g = rng.normal(size=6)
     perm, dx = np.empty(6, dtype=np.int64), np.empty(6)
-    for factorise in (kernel._lu6_fast, kernel._lu6):
+    for factorise in (fast._lu6_fast, fast._lu6):
         a = np.zeros((6, 7))
         a[:, :6] = jac
         assert factorise(a, perm)
-        kernel._lu_step(a, perm, g, dx)
+        fast._lu_step(a, perm, g, dx)
         np.testing.assert_allclose(jac @ dx, -g, rtol=0, atol=1e-12)
     for bad in (np.roll(jac, 1, axis=0), jac - np.diag([0, 0, jac[2, 2], 0, 0, 0])):
         a = np.zeros((6, 7))
         a[:, :6] = bad
-        assert not kernel._lu6_fast(a, perm)
+        assert not fast._lu6_fast(a, perm)
         a[:, :6] = bad
-        assert kernel._lu6(a, perm)
-        kernel._lu_step(a, perm, g, dx)
+        assert fast._lu6(a, perm)
+        fast._lu_step(a, perm, g, dx)
         np.testing.assert_allclose(bad @ dx, -g, rtol=0, atol=1e-10)
+
+
+def test_the_compiled_cache_is_stamped_with_every_source_it_compiles(tmp_path):
+    """numba holds a cached function fresh while its own file is unchanged, but the batch
+    loops compile in the functions of the other modules: every kernel function is cached
+    under a stamp of all the sources whose code or constants it compiles in, so an edit
+    to any of them recompiles."""
+    import ast
+
+    from jawlab.solvers.kernel import _jit
+
+    for dispatcher in (batch._solve_set, batch._solve_kernel, batch._peaks_kernel,
+                       batch._tangent_steps, forces._wrench_at):
+        locator = dispatcher._cache._impl.locator
+        assert type(locator).__name__.startswith("KernelStamped"), type(locator)
+        assert locator.get_source_stamp()[1] == _jit.SOURCES_STAMP
+    stamped = {path.resolve() for path in _jit.SOURCES}
+    package = _jit._HERE
+    assert set(package.glob("*.py")) <= stamped
+    outside = set()
+    for path in package.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text("utf-8"))):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("jawlab"):
+                if not node.module.startswith("jawlab.solvers.kernel"):
+                    outside.add(node.module)
+    assert outside == set(_jit.BAKED_IN) | set(_jit.PYTHON_ONLY), outside
+    for name in _jit.BAKED_IN:
+        assert package.parent.parent.joinpath(*name.split(".")[1:]).with_suffix(".py") in stamped
+    # the stamp moves with any one source's contents: a copy with forces.py edited
+    copies = []
+    for path in _jit.SOURCES:
+        copy = tmp_path / path.name
+        copy.write_bytes(path.read_bytes())
+        copies.append(copy)
+    assert _jit._sources_stamp(tuple(copies)) == _jit.SOURCES_STAMP
+    forces_copy = tmp_path / "forces.py"
+    forces_copy.write_text(forces_copy.read_text("utf-8") + "\n# edited\n", "utf-8")
+    assert _jit._sources_stamp(tuple(copies)) != _jit.SOURCES_STAMP

@@ -8,7 +8,8 @@ would leave the batch loops of :mod:`~jawlab.solvers.kernel.batch` running the o
 physics from the cache (numba's documented limit: changes in other files are not
 seen).  The kernel's functions are therefore cached under a stamp of every source the
 compiled code reads (this package and the modules whose constants it bakes in, below),
-so an edit to any of them recompiles the kernel in the next process.
+so an edit to any of them recompiles the kernel in the next process (once: the
+new code is cached in turn).
 
 Every module of the package takes :func:`njit` from here, so the stamp is in place
 before the first function is compiled.
@@ -29,17 +30,22 @@ _FAST = {"contract"}
 _VEC = {"cache": True, "fastmath": _FAST, "error_model": "numpy", "_nrt": False}
 
 _HERE = Path(__file__).resolve().parent
-_SOLVERS = _HERE.parent
-#: Sources outside this package whose values the compiled code holds as constants:
-#: the rotation limit, the muscles' and actuators' number and order.
-_BAKED_IN = (_SOLVERS / "checks.py", _SOLVERS.parent / "model" / "params.py",
-             _SOLVERS.parent / "model" / "patterns.py")
+_JAWLAB = _HERE.parent.parent
+#: Modules outside this package whose values the compiled code holds as constants (the
+#: rotation limit; the number of actuators) ...
+BAKED_IN = ("jawlab.solvers.checks", "jawlab.model.patterns")
+#: ... and those the package uses from Python only (packing, checks, errors), which
+#: need no stamp.
+PYTHON_ONLY = ("jawlab.model.directions", "jawlab.model.params", "jawlab.solvers.result")
+#: Every source the stamp covers: the package's files and :data:`BAKED_IN`.
+SOURCES = tuple(sorted(_HERE.glob("*.py"))) + tuple(
+    _JAWLAB.joinpath(*name.split(".")[1:]).with_suffix(".py") for name in BAKED_IN)
 
 
-def _sources_stamp() -> str:
-    """SHA-256 over the kernel's sources (file names and contents, in name order)."""
+def _sources_stamp(paths: tuple[Path, ...] = SOURCES) -> str:
+    """SHA-256 over ``paths`` (file names and contents)."""
     digest = hashlib.sha256()
-    for path in sorted(_HERE.glob("*.py")) + list(_BAKED_IN):
+    for path in paths:
         digest.update(path.name.encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()
