@@ -12,9 +12,8 @@ from jawlab.model.directions import DIRECTIONS, LOCATIONS, directional
 from jawlab.model.params import DEFAULT_TEETH, MUSCLE_NAMES, ParameterError, default_params
 from jawlab.model.patterns import activations
 from jawlab.solvers import kernel
-# White-box tests of the kernel's parts, each from the module it lives in.
-from jawlab.solvers.kernel import batch, fast, forces, lanes, layout, pose
 from jawlab.solvers.balance import net_wrench
+from jawlab.solvers.kernel import batch, fast, forces, lanes, layout, pose  # white-box parts
 from jawlab.solvers.static import solve_static_many
 
 FORCES = ("food", "tmj_left", "tmj_right")

@@ -28,8 +28,11 @@ The public names are those below; the others are each module's own.
 from __future__ import annotations
 
 from jawlab.solvers.kernel import _jit  # noqa: F401  (the cache stamp, before any compile)
+
+# _solve_reference: the reference algorithm's batch, for the registry's ``reference``
+# setting, the tests and the benchmarks
+from jawlab.solvers.kernel.batch import _solve_reference as _solve_reference
 from jawlab.solvers.kernel.batch import (
-    _solve_reference,
     peak_forces,
     solve_equilibria,
     tangent_steps,

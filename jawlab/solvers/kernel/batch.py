@@ -41,7 +41,6 @@ from jawlab.solvers.kernel.pose import _quat_to_mat, _quat_to_rotvec, _retract
 from jawlab.solvers.kernel.reference import _newton_reference, _solve6
 from jawlab.solvers.result import NotSettledError
 
-
 # Peak reduction order: location (tooth, tmj_left, tmj_right) x direction.
 _DIR_AXIS = np.array([DIRECTIONS[d][0] for d in DIRECTIONS], dtype=np.int64)
 _DIR_SIGN = np.array([DIRECTIONS[d][1] for d in DIRECTIONS], dtype=np.float64)

@@ -8,7 +8,6 @@ import numpy as np
 from jawlab.solvers.checks import MAX_ROTATION
 from jawlab.solvers.kernel._jit import njit
 
-
 FORCE_TOL = 1e-9  # N, max-norm of the net force
 MOMENT_TOL = 1e-10  # N m, max-norm of the net moment (1e-9 N at a 10 cm lever arm)
 STEP_TOL = 1e-12  # m and rad, max-norm of a Newton step

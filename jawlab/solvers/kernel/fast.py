@@ -42,7 +42,6 @@ from jawlab.solvers.kernel.lanes import _lanes_act, _wrench_jac, _wrench_only
 from jawlab.solvers.kernel.layout import _G_COM, _G_FORCE, _G_ORIGIN, _G_R0, N_ACTUATORS
 from jawlab.solvers.kernel.pose import _quat_to_mat, _retract
 
-
 _N_LIN = 1 + N_ACTUATORS  # idle part, then one part per muscle at unit activation
 
 

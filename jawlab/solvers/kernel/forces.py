@@ -32,14 +32,20 @@ non-symmetric, as the muscles are follower forces.
 
 Where a force law lives
 -----------------------
-A point force enters through two functions: its force at the current pose and its
-stiffness ``A``, written into the wrench and Jacobian by :func:`_add_point` in the
-form ``A = alpha (I - u u^T)``.  The springs' law (the two TMJs and the food) is
-:func:`_spring_law`, one source compiled twice: plain for the reference paths and with
-fused multiply-add for the fast path (:data:`_spring_law_fast`), so both see the same
-law with the rounding each had before; :func:`_spring_kinematics` applies it to a
-spring point of the fast path, :func:`_wrench` to every point of the reference paths
-and :func:`_spring_force` reports it.
+A point force is its force on the mandible at the current pose and its stiffness
+``A``, which :func:`_add_point` writes into the wrench and Jacobian in the form
+``A = alpha (I - u u^T)`` (``u = 0`` isotropic; a stiffness along a normal ``n`` only,
+``K n n^T``, is two such terms, ``alpha = K, u = 0`` and ``alpha = -K, u = n``).  The
+muscles' law is written out where it is used (here in :func:`_wrench`, and in
+:mod:`~jawlab.solvers.kernel.lanes` and :mod:`~jawlab.solvers.kernel.fast` for the fast
+path).  The springs' law (the two TMJs and the food) is one function,
+:func:`_spring_law_py`, which every path calls: :func:`_wrench` (the reference Newton,
+MuJoCo's tangent steps, the fast path's linear parts), :func:`_spring_kinematics`
+(the fast path) and :func:`_spring_force` (the reported forces).  A joint model is a new
+body for that function, plus, if its stiffness is not isotropic, its ``A`` in the two
+Jacobians that take the law's ``alpha`` (:func:`_wrench`, and the springs' loop of
+:func:`jawlab.solvers.kernel.lanes._wrench_jac`); :func:`jawlab.solvers.kernel.fast._linearise`
+assumes the springs at rest exert no force at the unloaded pose.
 """
 
 from __future__ import annotations
@@ -60,6 +66,24 @@ from jawlab.solvers.kernel.layout import (
     _expand,
 )
 from jawlab.solvers.kernel.pose import _quat_to_mat
+
+
+def _spring_law_py(geom, point, sx, sy, sz):
+    """The law of the springs at the mandible's spring points (``point`` a condyle or the
+    bite point): the force on the mandible (N) at stretch ``s = p - p0`` (m) and the
+    stiffness ``alpha`` (N/m) of ``A = alpha I``.  The paper's: zero rest length,
+    isotropic, ``F = -K s``.  Compiled below as :func:`_spring_law` and
+    :func:`_spring_law_fast`."""
+    stiff = geom[_G_K + point - N_ACTUATORS]
+    return -stiff * sx, -stiff * sy, -stiff * sz, stiff
+
+
+# One law, two compilations: plain for the reference paths and with fused multiply-add
+# for the fast path, each the rounding its callers had.  Not cached themselves (two
+# dispatchers of one function would share cache entries); their callers are, with
+# the law compiled in.
+_spring_law = njit(_nrt=False)(_spring_law_py)
+_spring_law_fast = njit(fastmath=_FAST, _nrt=False)(_spring_law_py)
 
 
 @njit(cache=True, _nrt=False)
@@ -134,10 +158,9 @@ def _wrench(geom, act, t, rot, g, jac, want_jac):
             _add_point(g, jac, want_jac, rx, ry, rz, force * ux, force * uy, force * uz,
                        force * inv_length, ux, uy, uz)
         else:
-            stiff = geom[_G_K + k - N_ACTUATORS]
             # the spring's stretch p - p0 = t + r - r0
-            _add_point(g, jac, want_jac, rx, ry, rz, -stiff * (tx + rx - x0),
-                       -stiff * (ty + ry - y0), -stiff * (tz + rz - z0), stiff, 0.0, 0.0, 0.0)
+            fx, fy, fz, stiff = _spring_law(geom, k, tx + rx - x0, ty + ry - y0, tz + rz - z0)
+            _add_point(g, jac, want_jac, rx, ry, rz, fx, fy, fz, stiff, 0.0, 0.0, 0.0)
     if want_jac:
         for i in range(3):
             for j in range(3):
@@ -152,19 +175,21 @@ def _spring_kinematics(geom, k, tx, ty, tz, rot):
     rx = rot[0] * x0 + rot[1] * y0 + rot[2] * z0
     ry = rot[3] * x0 + rot[4] * y0 + rot[5] * z0
     rz = rot[6] * x0 + rot[7] * y0 + rot[8] * z0
-    stiff = geom[_G_K + k - N_ACTUATORS]
-    return (rx, ry, rz, -stiff * (tx + rx - x0), -stiff * (ty + ry - y0),
-            -stiff * (tz + rz - z0), stiff)
+    fx, fy, fz, stiff = _spring_law_fast(geom, k, tx + rx - x0, ty + ry - y0, tz + rz - z0)
+    return rx, ry, rz, fx, fy, fz, stiff
 
 
 @njit(cache=True, _nrt=False)
 def _spring_force(geom, t, rot, point, out):
-    """Force (N) the spring end ``point`` exerts on the skull/food: ``K (p - p0)``."""
+    """Force (N) the spring end ``point`` exerts on the skull/food, the opposite of the
+    law's force on the mandible: ``K (p - p0)`` for the paper's springs."""
     b = _G_R0 + 3 * point
-    stiff = geom[_G_K + point - N_ACTUATORS]
-    for i in range(3):
-        r = rot[3 * i] * geom[b] + rot[3 * i + 1] * geom[b + 1] + rot[3 * i + 2] * geom[b + 2]
-        out[i] = stiff * (t[i] + r - geom[b + i])
+    x0, y0, z0 = geom[b], geom[b + 1], geom[b + 2]
+    rx = rot[0] * x0 + rot[1] * y0 + rot[2] * z0
+    ry = rot[3] * x0 + rot[4] * y0 + rot[5] * z0
+    rz = rot[6] * x0 + rot[7] * y0 + rot[8] * z0
+    fx, fy, fz, _ = _spring_law(geom, point, t[0] + rx - x0, t[1] + ry - y0, t[2] + rz - z0)
+    out[0], out[1], out[2] = -fx, -fy, -fz
 
 
 @njit(cache=True)

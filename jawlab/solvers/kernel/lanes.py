@@ -25,7 +25,6 @@ from jawlab.solvers.kernel.layout import (
     N_ACTUATORS,
 )
 
-
 # Lanes: the fast path's per-set scratch, rows of 8 (one lane per actuator) in one
 # flat array, so that the per-muscle loops are maps over lanes with constant offsets
 # (no aliasing to check) that LLVM vectorises.  Rows: lever arms x, y, z and origins

@@ -16,7 +16,6 @@ from jawlab.solvers.kernel.convergence import _COS_HALF_MAX, STEP_TOL, _settled
 from jawlab.solvers.kernel.forces import _wrench
 from jawlab.solvers.kernel.pose import _quat_to_mat, _rotate_world
 
-
 _PROBE_STEP = 1e-7  # m or rad; see _newton_reference
 
 
