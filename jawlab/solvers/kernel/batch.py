@@ -49,7 +49,8 @@ assert LOCATIONS == ("tooth", "tmj_left", "tmj_right")  # the kernel's output or
 
 @njit(cache=True, _nrt=False)
 def _case(geom, lin, lanes, act, max_iter, reference, t, q, rot, g, jac, perm, dx):
-    """One equilibrium by :func:`_newton`, or by :func:`_newton_reference` if asked."""
+    """One equilibrium by :func:`~jawlab.solvers.kernel.fast._newton`, or by
+    :func:`~jawlab.solvers.kernel.reference._newton_reference` if asked."""
     if reference:
         return _newton_reference(geom, act, max_iter, t, q, rot, g, jac, dx)
     return _newton(geom, lin, lanes, act, max_iter, t, q, rot, g, jac, perm, dx)
@@ -153,7 +154,8 @@ def _tangent_steps(packed, which, activation, qpos, wrench, out_qpos, out_step):
     quaternion; the unloaded orientation is the identity, so the quaternion is the
     kernel's ``q``) and ``wrench`` (n, 6) MuJoCo's generalised force there: net force
     (world frame) and moment about the centre of mass in the *body* frame, which is
-    rotated to the world frame so that the Jacobian of :func:`_wrench` applies.
+    rotated to the world frame so that the Jacobian of
+    :func:`~jawlab.solvers.kernel.forces._wrench` applies.
     ``out_step`` is the max-norm of the step (m, rad), ``inf`` if the Jacobian is
     singular or not finite.
     """
@@ -275,7 +277,8 @@ def solve_equilibria(
 
 def _solve_reference(packed: np.ndarray, activation: np.ndarray,
                      max_iter: int = MAX_ITER) -> dict[str, np.ndarray]:
-    """:func:`solve_equilibria` by the plain Newton of :func:`_newton_reference` (exact
+    """:func:`solve_equilibria` by the plain Newton of
+    :func:`~jawlab.solvers.kernel.reference._newton_reference` (exact
     Jacobian at every step), the reference for tests and benchmarks."""
     return _solve(packed, activation, max_iter, True)
 

@@ -194,7 +194,8 @@ def _newton(geom, lin, lanes, act, max_iter, t, q, rot, g, lu, perm, dx):
     Jacobian is taken where one does not.  Returns the number of steps taken, or -1
     if not converged within ``max_iter`` steps (or a Jacobian became singular or not
     finite, or the root is turned over past :data:`MAX_ROTATION`).  Converged means
-    the net wrench is below tolerance, or the last step was below :data:`STEP_TOL`.
+    the net wrench is below tolerance, or the last step was below :data:`STEP_TOL`
+    (both in :mod:`~jawlab.solvers.kernel.convergence`).
     """
     for i in range(3):
         t[i] = 0.0

@@ -63,7 +63,7 @@ def _lanes_sum(lanes, row):
 
 @njit(**_VEC)
 def _wrench_only(geom, lanes, t, rot, g):
-    """Net wrench at ``(t, rot)`` into ``g`` (the physics of :func:`_wrench`), the
+    """Net wrench at ``(t, rot)`` into ``g`` (the physics of :func:`~.forces._wrench`), the
     eight muscles as one branch-free map over lanes (an idle muscle has zero force),
     then summed lane by lane in a fixed order.  ``lanes`` from :func:`_lanes_init`
     and :func:`_lanes_act`."""
@@ -103,7 +103,7 @@ def _wrench_only(geom, lanes, t, rot, g):
 
 @njit(**_VEC)
 def _wrench_jac(geom, lanes, t, rot, g, jac):
-    """Net wrench and its Jacobian at ``(t, rot)``, equal to :func:`_wrench` with
+    """Net wrench and its Jacobian at ``(t, rot)``, equal to :func:`~.forces._wrench` with
     ``want_jac`` to rounding, but accumulated as sums of a few outer products: per
     point ``dF/dt = -alpha (I - u u^T)``, ``dF/dtheta = alpha (S_r + u w^T)``,
     ``dM/dtheta = r F^T - (F.r) I + alpha (r r^T - (r.r) I + w w^T)``, ``w = r x u``.

@@ -59,7 +59,7 @@ def _newton_reference(geom, act, max_iter, t, q, rot, g, jac, dx):
     Returns the number of Newton steps taken, or -1 if not converged within
     ``max_iter`` evaluations (or the Jacobian became singular or not finite).
     Converged means the net wrench is below tolerance, or the last step was below
-    :data:`STEP_TOL` (the limit rounding allows).
+    :data:`~jawlab.solvers.kernel.convergence.STEP_TOL` (the limit rounding allows).
     """
     for i in range(3):
         t[i] = 0.0
