@@ -1,4 +1,4 @@
-"""The tables and summaries of the two sensitivity chapters (jawlab.book.sensitivity_tables),
+"""The tables and summaries of the two sensitivity chapters (jawlab.book.oat_tables, global_tables, teeth_tables),
 on a reduced one-at-a-time run, a tiny Sobol' run and small hand-made index tables."""
 
 import matplotlib
@@ -9,15 +9,20 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
+from jawlab.book import global_tables as gt  # noqa: E402
+from jawlab.book import oat_tables as ot  # noqa: E402
+from jawlab.book import prose  # noqa: E402
+from jawlab.book import sensitivity_inputs as si  # noqa: E402
 from jawlab.book import sensitivity_plots as splots  # noqa: E402
-from jawlab.book import sensitivity_tables as sr  # noqa: E402
+from jawlab.book import teeth_tables as tt  # noqa: E402
 from jawlab.experiments import OATResult, oat  # noqa: E402
 from jawlab.experiments import global_sensitivity as gsa  # noqa: E402
 from jawlab.experiments.designs import oat_design  # noqa: E402
 from jawlab.experiments.execute import LocalExecutor  # noqa: E402
-from jawlab.paper import published  # noqa: E402
+from jawlab.model import inputs, names  # noqa: E402
+from jawlab.paper import compare, published  # noqa: E402
 
-DASH = sr.NO_BREAK_DASH
+DASH = ot.NO_BREAK_DASH
 
 
 @pytest.fixture(scope="module")
@@ -30,14 +35,14 @@ def tmj_oat(params, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def comparison(tmj_oat):
-    return sr.table4_comparison(tmj_oat.table4(), published.table4())
+    return compare.table4_comparison(tmj_oat.table4(), published.table4())
 
 
 # ------------------------------------------------------------------ Table 3 and the design
 def test_design_size_counts_the_papers_design(params):
     design = oat_design(params)
     table = OATResult(design=design, tooth="M1", solver="static", results=None).design_table()
-    size = sr.design_size(table, params)
+    size = ot.design_size(table, params)
     assert size["landmarks"] == 9 and size["stiffnesses"] == 2
     assert size["points_per_landmark"] == 27 and size["levels_per_stiffness"] == 5
     assert size["varied_sets"] == 9 * 27 + 2 * 5
@@ -47,13 +52,13 @@ def test_design_size_counts_the_papers_design(params):
 
 
 def test_table3_and_the_ratios_the_stiffness_rows_visit(params):
-    t3 = sr.table3().set_index("landmark")
+    t3 = ot.table3().set_index("landmark")
     assert t3.loc["Temporalis origin"].tolist() == [1.0, 2.0, 2.0]
     assert t3.loc["Masseter insertion"].tolist() == [1.0, 1.0, 2.0]
-    ratios = sr.stiffness_ratios(params)
+    ratios = ot.stiffness_ratios(params)
     np.testing.assert_allclose(ratios["food_row"], [2.5, 5, 10, 20, 40])
     np.testing.assert_allclose(ratios["tmj_row"], ratios["food_row"])
-    softer = sr.stiffness_ratios(params.replace(**{"tmj.stiffness": 5e4}))
+    softer = ot.stiffness_ratios(params.replace(**{"tmj.stiffness": 5e4}))
     np.testing.assert_allclose(softer["food_row"], [5, 10, 20, 40, 80])
     np.testing.assert_allclose(softer["tmj_row"], [2.5, 5, 10, 20, 40])  # levels are fixed
 
@@ -74,24 +79,24 @@ def test_comparison_has_every_cell_of_the_reduced_design(comparison):
     # the paper's column order within each row
     first = comparison[(comparison.parameter == "tmj_stiffness")
                        & (comparison.location == "tooth")]
-    assert first.direction.tolist() == list(sr.TABLE4_DIRECTIONS)
+    assert first.direction.tolist() == list(gt.TABLE4_DIRECTIONS)
 
 
 def test_flags_and_the_reproduced_tmj_row(comparison):
-    retr = sr.cell(comparison, "tmj_stiffness", "tooth", "retraction")
+    retr = compare.cell(comparison, "tmj_stiffness", "tooth", "retraction")
     assert retr.flag and retr.published_flag and retr.flags_agree  # 17 to 154 N, 139 %
     assert retr.percent == pytest.approx((retr.max_N - retr.min_N) / retr.best_N * 100)
     assert abs(retr.diff_min_N) < 5 and abs(retr.diff_max_N) < 5
-    occl = sr.cell(comparison, "tmj_stiffness", "tooth", "occlusion")
+    occl = compare.cell(comparison, "tmj_stiffness", "tooth", "occlusion")
     assert not occl.flag and not occl.published_flag
-    agreement = sr.flag_agreement(comparison)
+    agreement = ot.flag_agreement(comparison)
     assert agreement == {**agreement, "paper": 1, "ours": 1, "common": 1, "extra": 0,
                          "missing": 0, "extra_text": "none"}
     assert agreement["paper_text"] == "TMJ stiffness (tooth, retractive)"
 
 
 def test_summary_counts_cells_within_the_tolerances(comparison):
-    s = sr.table4_summary(comparison)
+    s = compare.table4_summary(comparison)
     assert s["cells_published"] == 20 and s["cells_varied"] == 10 and s["cells_with_best"] == 20
     pub = comparison[comparison.published & (comparison.parameter == "tmj_stiffness")]
     assert s["within_lo_varied"] == int((pub.worst_abs_diff_N <= 2).sum())
@@ -120,8 +125,8 @@ def test_summary_of_a_hand_made_comparison():
         "min_N": [150, 99, 101, 12, 99], "max_N": [150, 99, 200, 100, 99],
         "percent": [np.nan, np.nan, 66, 89, 0],
     })
-    c = sr.table4_comparison(ours, pub)
-    s = sr.table4_summary(c)
+    c = compare.table4_comparison(ours, pub)
+    s = compare.table4_summary(c)
     assert s["cells_varied"] == 2 and s["within_lo_varied"] == 1 and s["within_hi_varied"] == 2
     assert (s["worst_direction"], s["worst_diff_N"]) == ("left", 3.0)
     assert s["flags_published"] == 0 and s["flags_ours"] == 2  # 91 % and 130 %
@@ -132,20 +137,20 @@ def test_summary_of_a_hand_made_comparison():
 
 
 def test_display_table_reads_like_the_paper(comparison):
-    tooth = sr.table4_display(comparison, "tooth")
+    tooth = ot.table4_display(comparison, "tooth")
     assert list(tooth.columns) == ["input", "direction", "paper_N", "paper_percent",
                                    "jawlab_N", "jawlab_percent", "difference_N"]
     assert len(tooth) == 2 * 5
-    row = tooth.iloc[5 + sr.TABLE4_DIRECTIONS.index("retraction")]
+    row = tooth.iloc[5 + gt.TABLE4_DIRECTIONS.index("retraction")]
     assert row.paper_N == f"17{DASH}154" and row.paper_percent == "139\u00a0***"
     assert row.jawlab_percent.endswith("***")
     assert tooth.input.tolist()[:6] == ["Best estimate", "", "", "", "", "TMJ stiffness"]
-    right = sr.table4_display(comparison, "tmj_right")
+    right = ot.table4_display(comparison, "tmj_right")
     assert list(right.columns) == ["input", "direction", "jawlab_N", "jawlab_percent"]
 
 
 def test_difference_matrix_and_figures(comparison):
-    m = sr.difference_matrix(comparison)
+    m = ot.difference_matrix(comparison)
     assert list(m.index) == ["best_estimate", "tmj_stiffness"] and m.shape == (2, 10)
     assert m.columns[0] == ("tooth", "left") and m.columns[-1] == ("tmj_left", "retraction")
     for fig in (splots.table4_difference_heatmap(m), splots.table4_percent_scatter(comparison)):
@@ -155,14 +160,14 @@ def test_difference_matrix_and_figures(comparison):
 
 # ------------------------------------------------------------------ global: labels, indices
 def test_input_names():
-    assert sr.input_group("masseter_origin_z") == "masseter_origin"
-    assert sr.input_group("tmj_stiffness") == "tmj_stiffness"
-    assert sr.input_label("tmj_position_x") == "TMJ position x"
-    assert sr.in_sentence("TMJ stiffness") == "TMJ stiffness"
-    assert sr.in_sentence("Masseter origin z") == "masseter origin z"
+    assert si.input_group("masseter_origin_z") == "masseter_origin"
+    assert si.input_group("tmj_stiffness") == "tmj_stiffness"
+    assert si.input_label("tmj_position_x") == "TMJ position x"
+    assert names.in_sentence("TMJ stiffness") == "TMJ stiffness"
+    assert names.in_sentence("Masseter origin z") == "masseter origin z"
     with pytest.raises(KeyError):
-        sr.input_group("masseter_x")
-    groups = {sr.input_group(n) for n in gsa.problem()["names"]}
+        si.input_group("masseter_x")
+    groups = {si.input_group(n) for n in gsa.problem()["names"]}
     assert len(groups) == 11
 
 
@@ -178,27 +183,27 @@ def _indices(st: dict[str, float], s1: dict[str, float] | None = None,
 
 def test_grouped_index_is_the_largest_component():
     t = _indices({"masseter_origin_x": 0.1, "masseter_origin_z": 0.4, "tmj_stiffness": 0.2})
-    g = sr.group_indices(t).set_index("group")
+    g = gt.group_indices(t).set_index("group")
     assert g.loc["masseter_origin", "max_ST"] == 0.4
     assert g.loc["masseter_origin", "component"] == "masseter_origin_z"
     assert g.loc["tmj_stiffness", "max_ST"] == 0.2 and len(g) == 11
 
 
 def test_ranking_agreement_is_spearmans_rho():
-    groups = list(dict.fromkeys(sr.input_group(n) for n in gsa.problem()["names"]))
+    groups = list(dict.fromkeys(si.input_group(n) for n in gsa.problem()["names"]))
     st = {f"{g}_x" if g not in ("tmj_stiffness", "food_stiffness") else g: 0.01 * (i + 1)
           for i, g in enumerate(groups)}
     t = _indices(st)
     oat_same = pd.DataFrame({"parameter": groups, "location": "tooth", "direction": "retraction",
                              "percent": [10.0 * (i + 1) for i in range(11)],
                              "published_percent": [10.0 * (11 - i) for i in range(11)]})
-    table = sr.oat_vs_global(oat_same, t)
-    row = sr.ranking_agreement(table).iloc[0]
+    table = gt.oat_vs_global(oat_same, t)
+    row = gt.ranking_agreement(table).iloc[0]
     assert row.rho_oat == pytest.approx(1.0) and row.rho_published == pytest.approx(-1.0)
     assert row.top_oat == row.top_global == "Food stiffness" and row.same_top
     assert table.rank_global.min() == 1 and table.rank_oat.max() == 11
     # leaving the top input out leaves the remaining ten, still perfectly ordered
-    rest = sr.ranking_agreement(table, exclude=("food_stiffness",)).iloc[0]
+    rest = gt.ranking_agreement(table, exclude=("food_stiffness",)).iloc[0]
     assert rest.top_global == "TMJ stiffness" and rest.rho_oat == pytest.approx(1.0)
 
 
@@ -209,15 +214,15 @@ def test_output_summary_interactions_and_ranks():
         _indices({"masseter_origin_z": 0.9}, {"masseter_origin_z": 0.85},
                  output=("tooth", "protrusion")),
     ], ignore_index=True)
-    s = sr.output_summary(t).set_index("direction")
+    s = gt.output_summary(t).set_index("direction")
     assert s.loc["retraction", "interactions"] == pytest.approx(0.2)
     assert s.loc["retraction", "max_interaction_input"] == "Temporalis origin z"
     assert s.loc["retraction", "top_inputs"] == (
         "Temporalis origin z, Food stiffness, TMJ stiffness")
     assert s.index.tolist() == ["protrusion", "retraction"]  # the paper's column order
-    assert sr.rank_of(t, "tooth", "retraction", "tmj_stiffness") == 3
-    assert sr.outputs_in_top(t, "food_stiffness", k=2) == 1
-    assert sr.headline_inputs(t, k=1, outputs=[("tooth", "retraction"),
+    assert gt.rank_of(t, "tooth", "retraction", "tmj_stiffness") == 3
+    assert gt.outputs_in_top(t, "food_stiffness", k=2) == 1
+    assert gt.headline_inputs(t, k=1, outputs=[("tooth", "retraction"),
                                                ("tooth", "protrusion")]) == [
         "temporalis_origin_z", "masseter_origin_z"]
 
@@ -226,18 +231,18 @@ def test_convergence_rule():
     rows = []
     for n, conf in ((1024, 0.06), (2048, 0.045)):
         for loc, d in gsa.OUTPUTS:
-            head = (loc, d) in sr.HEADLINE
+            head = (loc, d) in gt.HEADLINE
             rows.append((n, loc, d, 0.05, conf if head else 0.03, head,
                          0.01 if d == "retraction" else 0.0))
     conv = pd.DataFrame(rows, columns=["n", "location", "direction", "max_S1_conf",
                                        "max_ST_conf", "headline", "max_ST_change_to_2N"])
-    table = sr.convergence_table(conv)
+    table = gt.convergence_table(conv)
     assert len(table) == 15 and table.headline.sum() == 3
-    check = sr.convergence_check(table)
+    check = gt.convergence_check(table)
     assert check["holds"] and not check["holds_small"]
     assert (check["n_small"], check["n_large"]) == (1024, 2048)
     assert check["max_ST_change"] == pytest.approx(0.01)
-    assert not sr.convergence_check(table, limit=0.04)["holds"]
+    assert not gt.convergence_check(table, limit=0.04)["holds"]
 
 
 def test_envelope_and_spread():
@@ -245,12 +250,12 @@ def test_envelope_and_spread():
     outputs = [("tooth", "occlusion"), ("tooth", "retraction")]
     best = pd.DataFrame({"location": ["tooth"] * 2, "direction": ["occlusion", "retraction"],
                          "force_N": [100.0, 20.0]})
-    spread = sr.output_spread(Y, best, outputs).set_index("direction")
+    spread = gt.output_spread(Y, best, outputs).set_index("direction")
     assert spread.loc["occlusion", "cv"] == pytest.approx(10.0 / 100.0)
     assert spread.loc["retraction", "min_N"] == 10.0
     env = pd.DataFrame({"location": ["tooth"] * 2, "direction": ["occlusion", "retraction"],
                         "min_N": [95.0, 15.0], "max_N": [105.0, 25.0]})
-    e = sr.envelope_comparison(spread.reset_index(), env).set_index("direction")
+    e = gt.envelope_comparison(spread.reset_index(), env).set_index("direction")
     assert e.loc["occlusion", "range_over_oat"] == pytest.approx(2.0)
 
 
@@ -258,19 +263,19 @@ def test_envelope_and_spread():
 def test_tiny_sobol_run_feeds_the_tables(params, tmp_path):
     result = gsa.run("sobol", params, tooth="M1", n=16, seed=7,
                      executor=LocalExecutor(1, quiet=True), store_root=tmp_path)
-    m = sr.index_matrix(result.indices)
+    m = gt.index_matrix(result.indices)
     assert m.shape == (29, 15) and m.columns[0] == ("tooth", "left")
-    table = sr.sobol_table(result.indices)
+    table = gt.sobol_table(result.indices)
     np.testing.assert_allclose(table.interaction, table.ST - table.S1)
     assert set(table.output) >= {"Tooth, retractive", "Right TMJ, occlusal"}
-    inputs = sr.global_inputs(params, gsa.factors_for())
+    inputs = gt.global_inputs(params, gsa.factors_for())
     assert len(inputs) == 29
     tmj = inputs.set_index("input").loc["tmj_stiffness"]
     assert tmj.distribution == "log-uniform" and tmj.unit == "N/m"
     assert (tmj.lower, tmj.upper) == (pytest.approx(25e3), pytest.approx(4e5))
     temporalis = inputs.set_index("input").loc["temporalis_origin_y"]
     assert temporalis.upper - temporalis.lower == pytest.approx(4.0)  # +/- 2 cm
-    assert sr.design_rows(29, morris_r=0, sobol_n=(16,)) == len(result.X)
+    assert gt.design_rows(29, morris_r=0, sobol_n=(16,)) == len(result.X)
 
 
 def test_significant_pairs_are_two_sided_and_all_drawn_and_outlined():
@@ -278,14 +283,14 @@ def test_significant_pairs_are_two_sided_and_all_drawn_and_outlined():
         "parameter_1": ["temporalis_origin_x", "temporalis_origin_x", "temporalis_origin_y", "masseter_origin_z"], "parameter_2": ["temporalis_origin_y", "masseter_origin_z", "masseter_origin_z", "tmj_stiffness"],
         "location": "tooth", "direction": "retraction",
         "S2": [0.05, -0.0047, 0.001, 0.02], "S2_conf": [0.01, 0.0034, 0.01, 0.05]})
-    sig = sr.significant_pairs(s2)
+    sig = gt.significant_pairs(s2)
     assert list(zip(sig.parameter_1, sig.parameter_2, strict=True)) == [("temporalis_origin_x", "temporalis_origin_y"), ("temporalis_origin_x", "masseter_origin_z")]
     indices = pd.DataFrame({"parameter": ["temporalis_origin_x", "temporalis_origin_y", "masseter_origin_z", "tmj_stiffness", "food_stiffness"], "location": "tooth",
                             "direction": "retraction", "ST": [0.01, 0.02, 0.03, 0.9, 0.8],
                             "S1": 0.0})
-    drawn = sr.s2_inputs(indices, sig, k=2, outputs=(("tooth", "retraction"),))
+    drawn = gt.s2_inputs(indices, sig, k=2, outputs=(("tooth", "retraction"),))
     assert set(drawn) == {"temporalis_origin_x", "temporalis_origin_y", "masseter_origin_z", "tmj_stiffness", "food_stiffness"}  # both inputs of each significant pair
-    fig = splots.s2_heatmaps({("tooth", "retraction"): sr.s2_matrix(s2, "tooth", "retraction",
+    fig = splots.s2_heatmaps({("tooth", "retraction"): gt.s2_matrix(s2, "tooth", "retraction",
                                                                    drawn)},
                              {("tooth", "retraction"): {("temporalis_origin_x", "temporalis_origin_y"), ("temporalis_origin_x", "masseter_origin_z")}})
     import matplotlib.patches as mpatches
@@ -307,10 +312,10 @@ def test_fig_g4_writes_in_only_the_resolved_pairs():
                                        "masseter_origin_z"],
                        "location": "tooth", "direction": "retraction",
                        "S2": [0.05, -0.30, 0.004], "S2_conf": [0.01, 0.40, 0.001]})
-    sig = {(r.parameter_1, r.parameter_2) for r in sr.significant_pairs(s2).itertuples()}
+    sig = {(r.parameter_1, r.parameter_2) for r in gt.significant_pairs(s2).itertuples()}
     assert sig == {("temporalis_origin_x", "temporalis_origin_y"),
                    ("temporalis_origin_y", "masseter_origin_z")}
-    fig = splots.s2_heatmaps({("tooth", "retraction"): sr.s2_matrix(s2, "tooth", "retraction",
+    fig = splots.s2_heatmaps({("tooth", "retraction"): gt.s2_matrix(s2, "tooth", "retraction",
                                                                    names)},
                              {("tooth", "retraction"): sig})
     import matplotlib.pyplot as plt
@@ -322,17 +327,17 @@ def test_fig_g4_writes_in_only_the_resolved_pairs():
 
 
 def test_fig_g4_keeps_to_its_input_limit():
-    p = [f.name for f in sr.all_factors(sr.paper_groups())][:12]
+    p = [f.name for f in inputs.all_factors(inputs.paper_groups())][:12]
     indices = pd.DataFrame({"parameter": p, "location": "tooth",
                             "direction": "retraction", "ST": np.linspace(1, 0.1, 12),
                             "S1": 0.0})
     significant = pd.DataFrame({"parameter_1": [p[9], p[0]], "parameter_2": [p[11], p[5]],
                                 "location": "tooth", "direction": "retraction",
                                 "S2": [0.2, 0.1], "S2_conf": 0.01})
-    drawn = sr.s2_inputs(indices, significant, k=4, outputs=(("tooth", "retraction"),),
+    drawn = gt.s2_inputs(indices, significant, k=4, outputs=(("tooth", "retraction"),),
                          limit=3)
     assert drawn == [p[0], p[9], p[11]]  # the largest pair first, then the largest ST
-    assert len(sr.s2_inputs(indices, significant, k=4,
+    assert len(gt.s2_inputs(indices, significant, k=4,
                             outputs=(("tooth", "retraction"),))) == 7
 
 
@@ -346,7 +351,7 @@ def _per_tooth(st_of, conf=0.01, inputs=("temporalis_origin_z", "masseter_origin
     """A per-tooth index table: ``st_of(tooth, direction, input) -> ST``."""
     rows = [{"tooth": t, "parameter": p, "location": "tooth", "direction": d, "S1": 0.0,
              "S1_conf": conf, "ST": st_of(t, d, p), "ST_conf": conf}
-            for t in TEETH for _, d in sr.HEADLINE for p in inputs]
+            for t in TEETH for _, d in gt.HEADLINE for p in inputs]
     return pd.DataFrame(rows)
 
 
@@ -372,28 +377,28 @@ def _st(tooth, d, p):
 
 def test_teeth_tables_find_the_leaders_and_their_runs():
     ind = _per_tooth(_st)
-    lead = sr.teeth_leaders(ind, TEETH).set_index(["tooth", "direction"])
+    lead = tt.teeth_leaders(ind, TEETH).set_index(["tooth", "direction"])
     assert lead.loc[("M2", "retraction")].parameter == "temporalis_origin_z"
     assert lead.loc[("M2", "retraction")].clear
     assert lead.loc[("I1", "retraction")].parameter == "tmj_stiffness"
     assert not lead.loc[("I1", "retraction")].clear  # the two stiffnesses tie
-    assert sr.teeth_inputs(ind) == ["temporalis_origin_z", "masseter_origin_z", "tmj_stiffness",
+    assert tt.teeth_inputs(ind) == ["temporalis_origin_z", "masseter_origin_z", "tmj_stiffness",
                                     "food_stiffness", "temporalis_force_scale"]
-    m = sr.teeth_matrix(ind, ("tooth", "retraction"), TEETH, ["temporalis_origin_z"])
+    m = tt.teeth_matrix(ind, ("tooth", "retraction"), TEETH, ["temporalis_origin_z"])
     assert list(m.columns) == TEETH and m.loc["temporalis_origin_z", "M3"] == 0.5
-    assert sr.tooth_runs(TEETH, [t[0] == "M" for t in TEETH]) == [(False, TEETH[:5]),
+    assert prose.tooth_runs(TEETH, [t[0] == "M" for t in TEETH]) == [(False, TEETH[:5]),
                                                                   (True, TEETH[5:])]
-    assert sr.teeth_phrase(TEETH[:5], TEETH) == "from I1 to P4"
-    assert sr.teeth_phrase(["M3"], TEETH) == "at M3"
-    assert sr.teeth_phrase(TEETH, TEETH) == "at every tooth"
+    assert prose.teeth_phrase(TEETH[:5], TEETH) == "from I1 to P4"
+    assert prose.teeth_phrase(["M3"], TEETH) == "at M3"
+    assert prose.teeth_phrase(TEETH, TEETH) == "at every tooth"
     rule = _rule_like(ind)
-    table = sr.teeth_table({"Paper's inputs": (rule.teeth, ind)})
+    table = tt.teeth_table({"Paper's inputs": (rule.teeth, ind)})
     assert list(table.tooth) == TEETH and table.top_protrusion.eq("Masseter origin z").all()
-    shown = sr.teeth_display(table)
+    shown = tt.teeth_display(table)
     assert list(shown.inputs) == ["Paper's inputs"] + [""] * 7
     assert shown.top_occlusion.iloc[0] == "Temporalis strength (0.40)"
-    fig = splots.teeth_heatmaps({o: sr.teeth_matrix(ind, o, TEETH, sr.teeth_inputs(ind))
-                                 for o in sr.HEADLINE},
+    fig = splots.teeth_heatmaps({o: tt.teeth_matrix(ind, o, TEETH, tt.teeth_inputs(ind))
+                                 for o in gt.HEADLINE},
                                 dict(zip(TEETH, [2048] * 7 + [512], strict=True)),
                                 dict(zip(TEETH, [True] * 7 + [False], strict=True)))
     labels = [t.get_text() for t in fig.axes[0].get_xticklabels()]
@@ -404,15 +409,15 @@ def test_teeth_tables_find_the_leaders_and_their_runs():
 
 
 def test_teeth_numbers_word_what_changes_along_the_arcade():
-    from jawlab.book import chapters
+    from jawlab.book.chapters import global_teeth
 
     ind = _per_tooth(_st)
     n = dict.fromkeys(TEETH, 2048) | {"M1": 1024, "M3": 4096}
     paper = _rule_like(ind, n=n)
     strength = _rule_like(ind, converged=dict.fromkeys(TEETH, True) | {"M3": False})
-    out = chapters.teeth_numbers(paper=paper, with_strength=strength, reference="M1",
-                                 sobol_n=2048, n_start=256, n_max=8192, seconds=12.5,
-                                 shown_paper=5, shown_all=5)
+    out = global_teeth.teeth_numbers(paper=paper, with_strength=strength, reference="M1",
+                                     sobol_n=2048, n_start=256, n_max=8192, seconds=12.5,
+                                     shown_paper=5, shown_all=5)
     assert out["teeth_count"] == 8 and out["teeth_rows"] == 160
     assert out["teeth_paper_sizes"] == "1,024 at M1, 2,048 from I1 to P4 and at M2 and 4,096 at M3"
     assert out["teeth_all_converged"] == 7 and out["teeth_all_missed"] == "M3"

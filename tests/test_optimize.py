@@ -453,7 +453,7 @@ def test_recruitment_oat_table_is_table4s_statistic():
 
 def test_the_chapter_numbers_come_from_the_tables(params, levels):
     """book.chapters.recruitment_numbers picks and counts what the tables hold."""
-    from jawlab.book.chapters import recruitment_numbers
+    from jawlab.book.chapters.recruitment import recruitment_numbers
     from jawlab.book.tables import recruitment_comparison
     from jawlab.experiments import oat, sweep
     from jawlab.paper.readings import tmj_sides

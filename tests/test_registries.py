@@ -9,7 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from jawlab.book import sensitivity_tables as sr
+from jawlab.book import global_tables as gt
+from jawlab.book import oat_tables as ot
 from jawlab.cli import build_parser, main
 from jawlab.errors import ParameterError
 from jawlab.experiments import global_sensitivity as gsa
@@ -191,11 +192,11 @@ def test_a_ranges_file_overrides_one_entry(tmp_path):
 
 
 def test_book_input_table_from_the_declarations(params):
-    table = sr.global_inputs(params, select_factors("all"))
+    table = gt.global_inputs(params, select_factors("all"))
     assert len(table) == 33
     strength = table[table.input == "masseter_force_scale"].iloc[0]
     assert (strength.lower, strength.best_estimate, strength.upper) == (0.7, 1.0, 1.3)
-    assert list(sr.table3().landmark) == [g.label for g in paper_groups()
+    assert list(ot.table3().landmark) == [g.label for g in paper_groups()
                                           if g.kind == "landmark"]
 
 

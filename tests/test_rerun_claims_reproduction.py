@@ -67,7 +67,8 @@ def test_no_typed_verdict_is_left_on_the_page(page):
 def test_every_glue_the_page_names_is_glued_by_its_code(page):
     names = set(re.findall(r"\{glue(?::text|:figure)?\}`([A-Za-z0-9_]+)", _markdown(page)))
     names |= set(re.findall(r"```\{glue:figure\} ([A-Za-z0-9_]+)", _markdown(page)))
-    source = _code(page) + (ROOT / "jawlab" / "book" / "chapters.py").read_text("utf-8")
+    source = _code(page) + "".join(p.read_text("utf-8") for p in
+                                   sorted((ROOT / "jawlab" / "book" / "chapters").glob("*.py")))
     literal = set(re.findall(r'"([A-Za-z0-9_]+)"', source))
     # names made by f-strings: f"sel_{direction}", f"kv_{ref}_max"
     patterns = [re.compile("^" + re.sub(r"\\\{[^}]*\\\}", r"\\w*", re.escape(f)) + "$")

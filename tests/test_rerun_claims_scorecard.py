@@ -26,7 +26,7 @@ def _split(text: str) -> list[str]:
 def _items(items: list[str]) -> str:
     """The page's phrase for a list of the paper's items (the page names them as the
     paper's: ``the paper's Tables 1 and 2``)."""
-    from jawlab.book.chapters import paper_items_text
+    from jawlab.book.chapters.scorecard import paper_items_text
 
     return paper_items_text(items)
 

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from jawlab.book import chapters
+from jawlab.book.chapters import validation as chapter
 from jawlab.book.pages import sci_text
 from jawlab.experiments import global_sensitivity as gsa
 from jawlab.experiments import validation as kval
@@ -94,7 +94,7 @@ def test_summary_worst_rows_and_page_numbers(agreement):
     worst = kval.worst_per_set(agreement)
     assert len(worst) == 2 * len(TEETH) + len(TEETH)
     assert worst.max_abs_diff_N.max() == agreement.max_abs_diff_N.max()
-    numbers = chapters.kernel_validation_numbers(
+    numbers = chapter.kernel_validation_numbers(
         agreement=agreement, n_sets=2, seed=7, n_inputs=33,
         tolerance=kval.KERNEL_TOLERANCE_N, seconds=1.5)
     for ref in ("static", "dynamic"):
@@ -108,7 +108,7 @@ def test_summary_worst_rows_and_page_numbers(agreement):
     assert numbers["kv_static_sets"] == 2 and numbers["kv_dynamic_sets"] == 1
     assert numbers["kv_tolerance"] == "0.01" and numbers["kv_teeth"] == len(TEETH)
     assert all(isinstance(v, (str, int, float)) for v in numbers.values())
-    tight = chapters.kernel_validation_numbers(
+    tight = chapter.kernel_validation_numbers(
         agreement=agreement, n_sets=2, seed=7, n_inputs=33, tolerance=1e-12, seconds=1.5)
     assert tight["kv_static_verdict"].endswith("cases exceed it")
 

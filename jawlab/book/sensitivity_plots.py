@@ -1,6 +1,7 @@
 """Figures of the two sensitivity chapters (one-at-a-time and global), matplotlib/seaborn.
 
-Each function takes a table shaped by :mod:`jawlab.book.sensitivity_tables` and returns a
+Each function takes a table shaped by :mod:`jawlab.book.oat_tables`,
+:mod:`jawlab.book.global_tables` or :mod:`jawlab.book.teeth_tables` and returns a
 :class:`matplotlib.figure.Figure` sized for the page (7.2 in wide); nothing here computes
 an index or solves the model.
 """
@@ -15,17 +16,13 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from jawlab.book.sensitivity_tables import (
-    FLAG_PERCENT,
-    LOCATION_NAMES,
-    OAT_PARAMETERS,
-    ST_CONF_LIMIT,
-    ST_INFLUENTIAL,
-    input_group,
-    input_label,
-    output_label,
-    parameter_label,
-)
+from jawlab.book.global_tables import ST_INFLUENTIAL
+from jawlab.book.sensitivity_inputs import input_group, input_label
+from jawlab.model.directions import ST_CONF_LIMIT
+from jawlab.model.inputs import OAT_PARAMETERS
+from jawlab.model.names import LOCATION_SHORT as LOCATION_NAMES
+from jawlab.model.names import output_label, parameter_label
+from jawlab.paper.compare import FLAG_PERCENT
 
 WIDTH = 7.2  # in, the page width of the book's figures
 
@@ -73,7 +70,7 @@ def table4_difference_heatmap(matrix: pd.DataFrame,
                               bands: Sequence[float] = (0.0, 1.0, 2.0, 5.0, 20.0, 50.0, 200.0)
                               ) -> Figure:
     """Heat map of the largest |jawlab - paper| (N) per published Table 4 cell
-    (:func:`jawlab.book.sensitivity_tables.difference_matrix`), coloured by ``bands`` (N)."""
+    (:func:`jawlab.book.oat_tables.difference_matrix`), coloured by ``bands`` (N)."""
     import seaborn as sns
     from matplotlib.colors import BoundaryNorm, ListedColormap
 
@@ -376,7 +373,7 @@ def output_spread_figure(Y: np.ndarray, outputs: Sequence[tuple[str, str]],
 
 def convergence_figure(table: pd.DataFrame, limit: float = ST_CONF_LIMIT) -> Figure:
     """Largest 95 % half-width of ST per output at the two sample sizes of a
-    :func:`jawlab.book.sensitivity_tables.convergence_table`, with the limit the headline
+    :func:`jawlab.book.global_tables.convergence_table`, with the limit the headline
     outputs must meet."""
     fig, ax = plt.subplots(figsize=(WIDTH, 0.3 * len(table) + 1.5), layout="constrained")
     y = np.arange(len(table))
