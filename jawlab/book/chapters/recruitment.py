@@ -29,13 +29,28 @@ def recruitment_numbers(*, maxforce, levels, pulls, oat_rows, comparison, peaks_
     (``percent_recruited``); ``peaks_sides`` is
     :func:`jawlab.paper.readings.tmj_sides` of the peaks over the 256 patterns.
     """
-
     rest = pulls[pulls.actuator == REST].set_index("tooth")
     pulls = pulls[pulls.actuator != REST]
-
     out: dict[str, Any] = {"tooth": tooth, "n_teeth": len(teeth), "n_starts": n_starts,
                            "gap_shown": gap_shown, "levels_text": percent_list(fractions)}
-    # --- the vertex gaps
+    out.update(_gap_numbers(maxforce, teeth=teeth, gap_shown=gap_shown))
+    out.update(_reach_numbers(levels, pulls=pulls, rest=rest, teeth=teeth, tooth=tooth,
+                              fractions=fractions))
+    out.update(_joint_numbers(levels, peaks_sides=peaks_sides, teeth=teeth, tooth=tooth,
+                              fractions=fractions, half_band=half_band, smith_band=smith_band))
+    out.update(_oat_numbers(oat_rows, comparison, oat_fraction=oat_fraction,
+                            oat_target_N=oat_target_N, criterion=criterion, bite=bite))
+    out.update({f"seconds_{k}": float(v) for k, v in seconds.items()})
+    out["seconds_all"] = float(sum(seconds.values()))
+    out.update(_recruitment_verdicts(out, pulls=pulls, rest=rest, teeth=teeth,
+                                     comparison=comparison))
+    return out
+
+
+def _gap_numbers(maxforce, *, teeth, gap_shown) -> dict[str, Any]:
+    """The vertex gaps: how much graded activation gains over the best on/off pattern
+    (``maxforce``: one row per tooth and output, its ``gap_N`` over ``vertex_N``)."""
+    out: dict[str, Any] = {}
     out["n_maxima"] = len(maxforce)
     gapped = maxforce[maxforce.gap_N >= gap_shown]
     out["n_gaps"] = len(gapped)
@@ -55,7 +70,13 @@ def recruitment_numbers(*, maxforce, levels, pulls, oat_rows, comparison, peaks_
     out["gap_max_vertex"] = float(worst.vertex_N)
     out["gap_teeth"] = and_list([t for t in teeth if t in set(gapped.tooth)])
     out["gap_none_teeth"] = len([t for t in teeth if t not in set(gapped.tooth)])
-    # --- recruitment at every tooth
+    return out
+
+
+def _reach_numbers(levels, *, pulls, rest, teeth, tooth, fractions) -> dict[str, Any]:
+    """Recruitment at every tooth: the bites out of reach and why, which muscles pull
+    the tooth back, and the shear the free bites leave (``rest``: the jaw's own weight)."""
+    out: dict[str, Any] = {}
     out["n_recruitments"] = len(levels)
     missed = levels[~levels.reached]
     out["n_unreached"] = len(missed)
@@ -102,7 +123,14 @@ def recruitment_numbers(*, maxforce, levels, pulls, oat_rows, comparison, peaks_
     out["shear_max_pct"] = float(100 * shear.max())
     out["shear_max_ratio"] = float(shear.max())  # the friction coefficient it would need
     out["shear_max_tooth"] = str(occlusal.loc[shear.idxmax()].tooth)
-    # --- working and balancing joints at the paper's tooth
+    return out
+
+
+def _joint_numbers(levels, *, peaks_sides, teeth, tooth, fractions, half_band, smith_band
+                   ) -> dict[str, Any]:
+    """The working and balancing joints: their load ratio at ``tooth`` against the
+    paper's "about half" (``half_band``) and Smith's range, and along the arcade."""
+    out: dict[str, Any] = {}
     out["half_lo"], out["half_hi"] = (100 * v for v in half_band)
     out["smith_lo"], out["smith_hi"] = (100 * v for v in smith_band)
     here = levels[levels.reached & (levels.tooth == tooth)]
@@ -133,7 +161,14 @@ def recruitment_numbers(*, maxforce, levels, pulls, oat_rows, comparison, peaks_
     pulled = levels[levels.reached & (levels.tmj_left_load_N < 0)]
     out["n_pulled"] = len(pulled)
     out["pulled_teeth"] = and_list([t for t in teeth if t in set(pulled.tooth)])
-    # --- the one-at-a-time design, recruited
+    return out
+
+
+def _oat_numbers(oat_rows, comparison, *, oat_fraction, oat_target_N, criterion, bite
+                 ) -> dict[str, Any]:
+    """The one-at-a-time design recruited: how much each input moves the joints' recruited
+    load against how much it moves their peak (``comparison``)."""
+    out: dict[str, Any] = {}
     out["oat_pct"] = 100 * oat_fraction
     out["oat_target"] = float(oat_target_N)
     out["oat_criterion"] = criterion
@@ -163,18 +198,19 @@ def recruitment_numbers(*, maxforce, levels, pulls, oat_rows, comparison, peaks_
             out[f"oat_{side}_{p}"] = float(row.percent_recruited)
             out[f"oat_{side}_{p}_peak"] = float(row.percent_peak)
     out["rank_clause"] = ("rank similarly either way" if min(out["oat_left_rho"],
-                                                              out["oat_right_rho"]) >= 0.7
+                                                              out["oat_right_rho"]) >= RANKS_SIMILAR
                           else "rank differently")
     rises = out["oat_left_rises"] + out["oat_right_rises"]
     out["oat_verdict"] = ("less secure than" if rises > out["n_oat_inputs"]
                           else "about as secure as")
     rises_N = out["oat_left_rises_N"] + out["oat_right_rises_N"]
     out["oat_verdict_N"] = ("larger" if rises_N > out["n_oat_inputs"] else "smaller")
-    out.update({f"seconds_{k}": float(v) for k, v in seconds.items()})
-    out["seconds_all"] = float(sum(seconds.values()))
-    out.update(_recruitment_verdicts(out, pulls=pulls, rest=rest, teeth=teeth,
-                                     comparison=comparison))
     return out
+
+
+#: Spearman's rho between the inputs' percentages of the peak and of the recruited load
+#: at least this (at both joints): the inputs "rank similarly either way".
+RANKS_SIMILAR = 0.7
 
 
 #: Under the min/max effort, the largest activation "equals" the bite's fraction of the

@@ -30,6 +30,9 @@ from jawlab.model.names import (
 )
 from jawlab.paper.compare import TOLERANCES_N, cell, row_max_percent
 
+#: The larger of the two tolerances: a cell "within" the paper's is within this (N).
+CELL_TOLERANCE_N = TOLERANCES_N[1]
+
 
 def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, tooth
                         ) -> dict[str, Any]:
@@ -37,6 +40,17 @@ def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, t
     ``comparison`` is :func:`~jawlab.paper.compare.table4_comparison`, ``summary`` its
     :func:`~jawlab.paper.compare.table4_summary`, ``size`` the design's
     :func:`~jawlab.book.oat_tables.design_size`."""
+    return {**_design_numbers(size, tooth=tooth, solver=solver, elapsed=elapsed),
+            **_summary_numbers(comparison, summary),
+            **_stiffness_rows_numbers(comparison, params),
+            **_flag_numbers(comparison),
+            **_difference_figure_numbers(comparison),
+            **_right_joint_and_ranking_numbers(comparison)}
+
+
+def _design_numbers(size, *, tooth, solver, elapsed) -> dict[str, Any]:
+    """The design: its size (``size``: :func:`~jawlab.book.oat_tables.design_size`), the
+    stiffness levels' steps, and what solved it in how long (``elapsed``, s)."""
     out: dict[str, Any] = {}
     out["tooth"] = tooth
     out["solver"] = solver
@@ -48,7 +62,14 @@ def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, t
     stiff = oat_levels("tmj_stiffness")
     out["level_step"] = stiff[1] / stiff[0]
     out["level_span"] = stiff[-1] / stiff[0]
+    return out
 
+
+def _summary_numbers(comparison, summary) -> dict[str, Any]:
+    """How close jawlab's Table 4 comes to the paper's (``summary``), its worst cell, and
+    whether the differences are what two implementations of one model give."""
+    out: dict[str, Any] = {}
+    tol = CELL_TOLERANCE_N
     for key, value in summary.items():
         out[f"s_{key}"] = value
     where = output_label(summary["worst_location"], summary["worst_direction"])
@@ -56,12 +77,27 @@ def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, t
     out["s_excluded_dir"] = DIRECTION_ADJECTIVES[summary["excluded_direction"]]
     out["s_excluded_loc"] = in_sentence(LOCATION_SHORT[summary["excluded_location"]])
     worst = cell(comparison, summary["worst_parameter"], summary["worst_location"],
-                    summary["worst_direction"])
+                 summary["worst_direction"])
     out["worst_pub_min"] = worst.published_min_N
     out["worst_pub_max"] = worst.published_max_N
     out["worst_min"] = worst.min_N
     out["worst_max"] = worst.max_N
+    # Are the differences from the paper what two implementations of one model give?
+    small = (summary["worst_abs_diff_N"] <= tol and summary["best_worst_abs_diff_N"] <= tol)
+    out["agreement_clause"] = (
+        "the rest are of the size one expects from two implementations of the same model "
+        "solved to a tolerance" if small else
+        f"the rest, up to {summary['worst_abs_diff_N']:.1f} N outside the food-stiffness row "
+        f"and {summary['best_worst_abs_diff_N']:.1f} N at the best estimate, are more than "
+        f"{tol:.0f} N: they are differences between this run's model and the paper's")
+    return out
 
+
+def _stiffness_rows_numbers(comparison, params) -> dict[str, Any]:
+    """The food-stiffness row against the TMJ-stiffness row (same cells, ours), and the
+    food-to-TMJ ratios the two rows visit (``params``: the best estimates)."""
+    out: dict[str, Any] = {}
+    tol = CELL_TOLERANCE_N
     # The food-stiffness row against the TMJ-stiffness row (same cells, ours).
     food = comparison[comparison.parameter == "food_stiffness"].set_index(["location", "direction"])
     tmj = comparison[comparison.parameter == "tmj_stiffness"].set_index(["location", "direction"])
@@ -69,18 +105,17 @@ def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, t
     out["tmj_tooth_max"] = row_max_percent(comparison, "tmj_stiffness", "tooth")
     out["food_tmj_max"] = row_max_percent(comparison, "food_stiffness", "tmj_left")
     out["food_vs_tmj_tooth"] = (food.percent - tmj.percent).loc["tooth"].abs().max()
-    out["food_vs_tmj_tooth_N"] = (max((food.min_N - tmj.min_N).loc["tooth"].abs().max(),
-                                           (food.max_N - tmj.max_N).loc["tooth"].abs().max()))
+    out["food_vs_tmj_tooth_N"] = max((food.min_N - tmj.min_N).loc["tooth"].abs().max(),
+                                     (food.max_N - tmj.max_N).loc["tooth"].abs().max())
     out["food_vs_tmj_joint"] = (food.percent - tmj.percent).loc["tmj_left"].abs().max()
     tmj_retr = cell(comparison, "tmj_stiffness", "tooth", "retraction")
     out["tmj_retr_min"] = tmj_retr.min_N
     out["tmj_retr_max"] = tmj_retr.max_N
-    out["food_pub_tooth_max"] = (row_max_percent(comparison, "food_stiffness", "tooth",
-                                                         source="published"))
+    out["food_pub_tooth_max"] = row_max_percent(comparison, "food_stiffness", "tooth",
+                                                source="published")
     out["food_pub_max"] = row_max_percent(comparison, "food_stiffness", source="published")
     # Does jawlab reproduce the paper's flat food row? By the page's own test of a cell:
     # every published cell of the row within the larger tolerance.
-    tol = TOLERANCES_N[1]
     food_pub = comparison[comparison.published & (comparison.parameter == "food_stiffness")]
     out["food_reproduces"] = ("reproduces" if (food_pub.worst_abs_diff_N <= tol).all()
                               else "does not reproduce")
@@ -106,7 +141,6 @@ def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, t
         out["joint_clause"] = (
             f"At the joint they differ no more (by up to {out['food_vs_tmj_joint']:.0f} "
             "percentage points).")
-
     ratios = stiffness_ratios(params)
     out["ratio_lo"] = ratios["food_row"][0]
     out["ratio_hi"] = ratios["food_row"][-1]
@@ -115,6 +149,12 @@ def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, t
                           "two rows should coincide" if same else
                           f"other values ({and_list([f'{r:g}' for r in ratios['tmj_row']])}), "
                           "so even to first order the two rows need not coincide")
+    return out
+
+
+def _flag_numbers(comparison) -> dict[str, Any]:
+    """The *** cells of the paper and of jawlab, and jawlab's that the paper lacks."""
+    out: dict[str, Any] = {}
     for key, value in flag_agreement(comparison).items():
         out[f"flags_{key}"] = value
     # jawlab's *** cells the paper lacks, the food-stiffness row apart (the page sets it
@@ -131,7 +171,13 @@ def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, t
         f"{counted(len(food_extra), 'cell')} ("
         + "; ".join(in_sentence(output_label(r.location, r.direction))
                     for r in food_extra.itertuples()) + ")")
+    return out
 
+
+def _difference_figure_numbers(comparison) -> dict[str, Any]:
+    """Fig. S1's verdict: which rows stay within the tolerance in every published cell."""
+    out: dict[str, Any] = {}
+    tol = CELL_TOLERANCE_N
     # Fig. S1: which rows stay within the larger tolerance in every published cell.
     diff = difference_matrix(comparison)
     row_max = diff.max(axis=1)
@@ -140,7 +186,13 @@ def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, t
     out["fig_diff_within_keys"] = ";".join(within)
     out["fig_diff_beyond_keys"] = ";".join(beyond)
     out["fig_diff_verdict"] = _rows_within_text(within, beyond, row_max, tol)
+    return out
 
+
+def _right_joint_and_ranking_numbers(comparison) -> dict[str, Any]:
+    """The right TMJ (jawlab only), and the paper's robustness ranking of the tooth
+    forces tested on jawlab's and the paper's largest percentages."""
+    out: dict[str, Any] = {}
     # The right TMJ (jawlab only) and the robustness ranking at the tooth.
     right = comparison[(comparison.location == "tmj_right")
                        & (comparison.parameter != "best_estimate")]
@@ -164,14 +216,6 @@ def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, t
         {d: out[f"tooth_max_{d}"] for d in TABLE4_DIRECTIONS}) else "does not hold")
     out["ranking_verdict_paper"] = ("holds" if robustness_ranking_holds(
         {d: out[f"tooth_pub_max_{d}"] for d in TABLE4_DIRECTIONS}) else "does not hold")
-    # Are the differences from the paper what two implementations of one model give?
-    small = (summary["worst_abs_diff_N"] <= tol and summary["best_worst_abs_diff_N"] <= tol)
-    out["agreement_clause"] = (
-        "the rest are of the size one expects from two implementations of the same model "
-        "solved to a tolerance" if small else
-        f"the rest, up to {summary['worst_abs_diff_N']:.1f} N outside the food-stiffness row "
-        f"and {summary['best_worst_abs_diff_N']:.1f} N at the best estimate, are more than "
-        f"{tol:.0f} N: they are differences between this run's model and the paper's")
     return out
 
 
