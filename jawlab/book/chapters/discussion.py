@@ -21,6 +21,13 @@ from jawlab.paper.compare import FLAG_PERCENT, compare_table4
 #: peak at the tooth by at least this percentage of the best estimate.
 FOOD_MATTERS_PCT = 5.0
 
+#: Two stiffnesses' rows within this factor of each other move the peaks "about as much".
+ABOUT_AS_MUCH_FACTOR = 1.5
+#: The ratio's miss within this share of a stiffness's own effect: "nearly the same peaks" ...
+RATIO_SAME_SHARE = 0.2
+#: ... within this share: "similar peaks" (beyond it, "different peaks").
+RATIO_SIMILAR_SHARE = 0.5
+
 
 def _largest_change(demo, case: str, locations, factor: float | None = None) -> float:
     """The largest |change| (N) of any peak at ``locations`` in one case of a stiffness
@@ -42,7 +49,16 @@ def discussion_numbers(*, ours, printed, rows, demo, demo_paper, ratio, robust, 
     :func:`~jawlab.experiments.stiffness.ratio_difference` (N per location); ``robust``:
     :func:`~jawlab.paper.scorecard.robustness`; ``peaks``: this build's sweep.
     """
+    scaling = _scaling_numbers(demo)
+    return {**_table4_numbers(ours, printed), **_stiffness_rows_numbers(rows), **scaling,
+            **_ratio_numbers(ratio, scaling), **_tmj_row_numbers(demo_paper, printed, rows,
+                                                                 is_paper=is_paper),
+            **_working_side_numbers(peaks), "params_scope": scope_words(is_paper)}
 
+
+def _table4_numbers(ours, printed) -> dict[str, Any]:
+    """Our Table 4 read as the paper reads its own: the reliability order, the inputs
+    the antero-posterior forces turn on, and the *** cells of the food-stiffness row."""
     out: dict[str, Any] = {}
     order = rr.reliability_order(ours)
     ordered = order["vertical"] < order["lateral"] < order["antero-posterior"]
@@ -55,19 +71,37 @@ def discussion_numbers(*, ours, printed, rows, demo, demo_paper, ratio, robust, 
     food = m[m.parameter == "food_stiffness"]
     out["food_flags_ours"] = int((food.percent > FLAG_PERCENT).sum())
     out["food_flags_printed"] = int((food.published_percent > FLAG_PERCENT).sum())
+    return out
+
+
+def _stiffness_rows_numbers(rows) -> dict[str, Any]:
+    """Table D3, the two stiffness rows by the paper's measure (range over the best
+    estimate, %): food stiffness against TMJ stiffness, and whether it "matters"."""
+    out: dict[str, Any] = {}
     # Table D3 (the two stiffness rows): the paper's measure, range over the best estimate.
     for name, key in (("food_stiffness", "food"), ("tmj_stiffness", "tmj")):
         r = rows[rows.parameter == name]
         out[f"{key}_pct_tooth"] = float(r[r.location == "tooth"].percent.max())
         out[f"{key}_pct_joint"] = float(r[r.location != "tooth"].percent.max())
     a, b = out["food_pct_tooth"], out["tmj_pct_tooth"]
-    out["food_vs_tmj_words"] = ("about as much as" if 2 / 3 <= a / b <= 3 / 2 else
-                                "more than" if a > b else "less than")
+    out["food_vs_tmj_words"] = ("about as much as"
+                                if 1 / ABOUT_AS_MUCH_FACTOR <= a / b <= ABOUT_AS_MUCH_FACTOR
+                                else "more than" if a > b else "less than")
     out["influence_words"] = {"about as much as": "about as influential as",
                               "more than": "more influential than",
                               "less than": "less influential than"}[out["food_vs_tmj_words"]]
     out["mirror_words"] = ("as ours does at the tooth" if out["food_vs_tmj_words"]
                            == "about as much as" else "which ours does not at the tooth")
+    # The paper found no effect at all: "matters" once the row moves a peak by FOOD_MATTERS_PCT.
+    out["food_heading"] = ("Food stiffness matters" if out["food_pct_tooth"] >= FOOD_MATTERS_PCT
+                           else "Food stiffness matters little")
+    return out
+
+
+def _scaling_numbers(demo) -> dict[str, Any]:
+    """Table D2, the stiffnesses scaled alone and together: the largest change of any
+    peak (N), the second-order effect, and the scaled models left out."""
+    out: dict[str, Any] = {}
     # Table D2's measure: the largest change of any peak from its best estimate.
     joints = ("tmj_left", "tmj_right")
     for case in ("food", "tmj"):
@@ -113,14 +147,30 @@ def discussion_numbers(*, ours, printed, rows, demo, demo_paper, ratio, robust, 
         "validity domain (a condyle would move further than a joint spring can stand for) and "
         "are left out: " + and_list([f"{STIFFNESS_CASES[c]} at {factor_text(f)}"
                                         for c, f, _ in left_out]) + ".")
-    alone = min(out["food_tooth_change"], out["tmj_tooth_change"])
+    return out
+
+
+def _ratio_numbers(ratio, changes) -> dict[str, Any]:
+    """Does only the ratio of the stiffnesses matter?  The ratio's miss (``ratio``, N)
+    beside either stiffness's own effect (``changes``: :func:`_scaling_numbers`), at the
+    tooth and at the joints."""
+    out: dict[str, Any] = {}
+    alone = min(changes["food_tooth_change"], changes["tmj_tooth_change"])
     # The ratio's miss beside either stiffness's own effect there, at the tooth and joints.
-    alone_joint = min(out["food_tmj_change"], out["tmj_tmj_change"])
+    alone_joint = min(changes["food_tmj_change"], changes["tmj_tmj_change"])
     miss_joint = max(ratio["tmj_left"], ratio["tmj_right"])
     for key, share in (("", ratio["tooth"] / alone), ("_joint", miss_joint / alone_joint)):
         out[f"ratio_share{key}_pct"] = 100 * share
-        out[f"ratio_words{key}"] = ("nearly the same peaks" if share <= 0.2 else
-                                    "similar peaks" if share <= 0.5 else "different peaks")
+        out[f"ratio_words{key}"] = ("nearly the same peaks" if share <= RATIO_SAME_SHARE else
+                                    "similar peaks" if share <= RATIO_SIMILAR_SHARE
+                                    else "different peaks")
+    return out
+
+
+def _tmj_row_numbers(demo_paper, printed, rows, *, is_paper) -> dict[str, Any]:
+    """The paper's TMJ-stiffness row reproduced with the paper's parameters (and with
+    this build's, from ``rows``)."""
+    out: dict[str, Any] = {}
     # The TMJ-stiffness row with the paper's parameters: the demonstration's TMJ case runs
     # over the paper's levels of that input, so its range is the row (computed, in a rerun,
     # with the paper's parameters).
@@ -139,6 +189,12 @@ def discussion_numbers(*, ours, printed, rows, demo, demo_paper, ratio, robust, 
         f"to within {worst:.0f} N in every cell, with the food spring at the paper's "
         "best-estimate stiffness" + ("." if is_paper else
                                      f" (with this build's, to within {build_worst:.0f} N)."))
+    return out
+
+
+def _working_side_numbers(peaks) -> dict[str, Any]:
+    """The working side's share at M1 against Smith's range, and Hylander's observation."""
+    out: dict[str, Any] = {}
     # The working side's share at M1 against Smith's range, and Hylander's observation.
     wb = report.working_over_balancing(peaks, "M1", "occlusion")
     lo, hi = rr.SMITH_RATIO
@@ -148,8 +204,4 @@ def discussion_numbers(*, ours, printed, rows, demo, demo_paper, ratio, robust, 
                              if wb < 1 else
                              "the working side carrying at least as much as the balancing side "
                              "does not agree")
-    # The paper found no effect at all: "matters" once the row moves a peak by FOOD_MATTERS_PCT.
-    out["food_heading"] = ("Food stiffness matters" if out["food_pct_tooth"] >= FOOD_MATTERS_PCT
-                           else "Food stiffness matters little")
-    out["params_scope"] = scope_words(is_paper)
     return out

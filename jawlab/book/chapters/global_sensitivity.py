@@ -66,7 +66,7 @@ def _tooth_cv_percent(spread) -> dict[str, float]:
     return {d: 100 * _row(spread, "tooth", d).cv for d in TABLE4_DIRECTIONS}
 
 
-# ------------------------------------------------------------------ The inputs
+# -------------------------------------------------------------------------------------- The inputs
 def inputs_numbers(*, tooth, spec, inputs, sobol, oat_result, params) -> dict[str, Any]:
     """"The inputs": what is uncertain, at which tooth, and the paper's design beside it.
 
@@ -101,7 +101,7 @@ def totals_numbers(*, spec, morris_r, sobol_n, sobol_s2_n, reused_half, strength
             "seconds_all": sum(seconds.values()), "seconds_sobol": seconds["sobol"]}
 
 
-# ------------------------------------------------------------------ Screening: Morris
+# ------------------------------------------------------------------------------- Screening: Morris
 def morris_numbers(*, morris, morris_r, tooth_outputs) -> dict[str, Any]:
     """"Screening": the Morris design, the inputs negligible at the tooth, the leading
     input of each tooth force and whether effects change across the input space."""
@@ -122,7 +122,7 @@ def morris_numbers(*, morris, morris_r, tooth_outputs) -> dict[str, Any]:
     return out
 
 
-# ------------------------------------------------------------------ Variance shares: Sobol'
+# ------------------------------------------------------------------------- Variance shares: Sobol'
 def sobol_numbers(*, sobol, sobol_n, summary, spread) -> dict[str, Any]:
     """"Variance shares": the Sobol' design, the inputs of largest ST of each headline
     force, how many inputs are influential, and what leads the protrusive force.
@@ -162,7 +162,7 @@ def sobol_numbers(*, sobol, sobol_n, summary, spread) -> dict[str, Any]:
     return out
 
 
-# ------------------------------------------------------------------ Interactions
+# ------------------------------------------------------------------------------------ Interactions
 def interaction_numbers(*, summary, indices, s2, significant, spec, sobol_s2_n
                         ) -> dict[str, Any]:
     """"Interactions": the variance left to joint effects (1 - sum S1), the input that
@@ -213,7 +213,7 @@ def interaction_numbers(*, summary, indices, s2, significant, spec, sobol_s2_n
     return out
 
 
-# ------------------------------------------------------------------ Is the sample large enough?
+# --------------------------------------------------------------------- Is the sample large enough?
 def convergence_numbers(*, check) -> dict[str, Any]:
     """"Is the sample large enough?": the rule's verdict at the larger N and how close the
     smaller N came (``check``: :func:`~jawlab.book.global_tables.convergence_check`)."""
@@ -230,7 +230,7 @@ def convergence_numbers(*, check) -> dict[str, Any]:
     return out
 
 
-# ------------------------------------------------------------------ One at a time against all at once
+# --------------------------------------------------------------- One at a time against all at once
 def oat_vs_global_numbers(*, agreement, ovg, envelope) -> dict[str, Any]:
     """"One at a time against all at once": how well the two methods' rankings agree and
     how the global spread compares with the one-at-a-time range.
@@ -279,7 +279,7 @@ def oat_vs_global_numbers(*, agreement, ovg, envelope) -> dict[str, Any]:
     return out
 
 
-# ------------------------------------------------------------------ Which of the paper's conclusions survive
+# -------------------------------------------------------- Which of the paper's conclusions survive
 def spread_numbers(*, spread) -> dict[str, Any]:
     """The conclusions on robustness: each force's spread over the sample (CV, %;
     percentiles, N) and whether the paper's ranking of the tooth forces holds."""
@@ -365,7 +365,7 @@ def stiffness_numbers(*, sobol, comparison) -> dict[str, Any]:
     return out
 
 
-# ------------------------------------------------------------------ If muscle strength is uncertain too
+# ------------------------------------------------------------- If muscle strength is uncertain too
 def strength_numbers(*, strength, strength_table, spec) -> dict[str, Any]:
     """"If muscle strength is uncertain too": the Sobol' run with each muscle's strength
     among the inputs (``strength``) against the paper's inputs (``spec``), through
@@ -375,8 +375,8 @@ def strength_numbers(*, strength, strength_table, spec) -> dict[str, Any]:
     out["n_inputs_all"] = strength.spec["num_vars"]
     out["n_strength"] = strength.spec["num_vars"] - spec["num_vars"]
     out["strength_rows"] = len(strength.X)
-    bounds = {tuple(b) for n, b in zip(strength.spec["names"], strength.spec["bounds"], strict=True)
-              if n.endswith("_force_scale")}
+    bounds = {tuple(b) for n, b in zip(strength.spec["names"], strength.spec["bounds"],
+                                       strict=True) if n.endswith("_force_scale")}
     (lo, hi), = bounds if len(bounds) == 1 else [(float("nan"), float("nan"))]
     out["strength_lo_pct"] = 100 * (1 - lo)
     out["strength_hi_pct"] = 100 * (hi - 1)

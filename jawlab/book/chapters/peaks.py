@@ -80,7 +80,6 @@ def displacement_numbers(*, by_tooth, by_stiffness, tooth, tmj_stiffness, food_s
     ``tmj_stiffness`` and ``food_stiffness`` (N/m) the model's own;
     ``paper_stiffnesses``: whether both are the paper's.
     """
-
     out: dict[str, Any] = {"disp_tooth": tooth, "disp_k_tmj": tmj_stiffness,
                            "disp_k_food": food_stiffness}
     out["disp_scope"] = scope_words(paper_stiffnesses)
@@ -110,6 +109,20 @@ def displacement_numbers(*, by_tooth, by_stiffness, tooth, tmj_stiffness, food_s
     out["disp_rot_teeth_max_tooth"] = str(peak.rotation_deg.idxmax())
     out["disp_bite_teeth_max"] = float(peak.bite_mm.max())
 
+    out.update(_stiffness_displacement_numbers(by_stiffness, condyles))
+    out["vivo_opening_mm"] = TRAVERS2000_OPENING_MM
+    out["vivo_subjects"] = TRAVERS2000_SUBJECTS
+    out["disp_soft_over_vivo"] = out["disp_cond_soft"] / TRAVERS2000_OPENING_MM
+    out["disp_up_pct"] = 100 * out["disp_up_peak"] / TRAVERS2000_OPENING_MM
+
+    out.update(_displacement_verdicts(out))
+    return out
+
+
+def _stiffness_displacement_numbers(by_stiffness, condyles: list[str]) -> dict[str, Any]:
+    """The jaw's displacement at the softest and stiffest joint and food springs of the
+    one-at-a-time levels (``by_stiffness``), and its log-log slope against the joint's."""
+    out: dict[str, Any] = {}
     sp = by_stiffness[by_stiffness.statistic == "peak"]
     tmj = sp[sp.parameter == "tmj_stiffness"].sort_values("tmj_stiffness")
     food = sp[sp.parameter == "food_stiffness"].sort_values("food_stiffness")
@@ -131,24 +144,33 @@ def displacement_numbers(*, by_tooth, by_stiffness, tooth, tmj_stiffness, food_s
     out["disp_bite_food_stiff"] = float(food.iloc[-1].bite_mm)
     food_cond = food[condyles].max(axis=1)
     out["disp_cond_food_range"] = float(food_cond.max() - food_cond.min())
+    return out
 
-    out["vivo_opening_mm"] = TRAVERS2000_OPENING_MM
-    out["vivo_subjects"] = TRAVERS2000_SUBJECTS
-    out["disp_soft_over_vivo"] = out["disp_cond_soft"] / TRAVERS2000_OPENING_MM
-    out["disp_up_pct"] = 100 * out["disp_up_peak"] / TRAVERS2000_OPENING_MM
 
-    # Verdicts on the numbers above.
+#: A log-log slope of displacement against joint stiffness within this of -1: the
+#: displacement goes "almost as the inverse of" the stiffness.
+INVERSE_SLOPE_TOLERANCE = 0.15
+#: The joint force's span (log) under this share of the displacement's: "much less".
+MUCH_LESS_SHARE = 0.25
+#: Condyles moving by less than this share of their peak displacement move "hardly at all".
+HARDLY_SHARE = 0.1
+
+
+def _displacement_verdicts(out: dict[str, Any]) -> dict[str, Any]:
+    """The section's verdict words, from the numbers already in ``out``."""
+    v: dict[str, Any] = {}
     slope = out["disp_slope"]
-    out["disp_slope_words"] = ("almost as the inverse of" if abs(slope - 1) <= 0.15 else
-                               "more slowly than the inverse of" if slope < 1 else
-                               "faster than the inverse of")
+    v["disp_slope_words"] = ("almost as the inverse of"
+                             if abs(slope - 1) <= INVERSE_SLOPE_TOLERANCE else
+                             "more slowly than the inverse of" if slope < 1 else
+                             "faster than the inverse of")
     disp_span = np.log(out["disp_cond_soft"] / out["disp_cond_stiff"])
     force_span = abs(np.log(out["disp_force_stiff"] / out["disp_force_soft"]))
-    out["disp_force_cmp"] = ("much less than" if force_span < 0.25 * abs(disp_span) else
-                             "less than" if force_span < abs(disp_span) else "as much as")
-    out["disp_food_cond_words"] = (
+    v["disp_force_cmp"] = ("much less than" if force_span < MUCH_LESS_SHARE * abs(disp_span)
+                           else "less than" if force_span < abs(disp_span) else "as much as")
+    v["disp_food_cond_words"] = (
         "and the condyles hardly at all" if out["disp_cond_food_range"]
-        < 0.1 * out["disp_cond_peak"] else "and the condyles too")
-    out["disp_mostly"] = ("mostly upward" if out["disp_up_peak"] >= out["disp_forward_peak"]
-                          else "more forward than upward")
-    return out
+        < HARDLY_SHARE * out["disp_cond_peak"] else "and the condyles too")
+    v["disp_mostly"] = ("mostly upward" if out["disp_up_peak"] >= out["disp_forward_peak"]
+                        else "more forward than upward")
+    return v
