@@ -42,8 +42,10 @@ def recruitment_numbers(*, maxforce, levels, pulls, oat_rows, comparison, peaks_
                             oat_target_N=oat_target_N, criterion=criterion, bite=bite))
     out.update({f"seconds_{k}": float(v) for k, v in seconds.items()})
     out["seconds_all"] = float(sum(seconds.values()))
-    out.update(_recruitment_verdicts(out, pulls=pulls, rest=rest, teeth=teeth,
-                                     comparison=comparison))
+    out.update(_gap_verdicts(out))
+    out.update(_reach_verdicts(out, pulls=pulls, teeth=teeth))
+    out.update(_joint_verdicts(out))
+    out.update(_oat_verdicts(out, comparison=comparison))
     return out
 
 
@@ -220,10 +222,8 @@ MINMAX_LINEAR = 0.01
 MUCH_SMALLER = 0.5
 
 
-def _recruitment_verdicts(out: dict[str, Any], *, pulls, rest, teeth, comparison
-                          ) -> dict[str, Any]:
-    """The recruitment chapter's verdict words and count phrases, from ``out``'s numbers."""
-
+def _gap_verdicts(out: dict[str, Any]) -> dict[str, Any]:
+    """The vertex gaps in words, from the numbers of :func:`_gap_numbers` in ``out``."""
     v: dict[str, Any] = {}
     n_gaps = out["n_gaps"]
     v["gaps_sentence"] = (
@@ -242,6 +242,13 @@ def _recruitment_verdicts(out: dict[str, Any], *, pulls, rest, teeth, comparison
         "bend too little to move a maximum off a corner by much" if holds else
         f"(a maximum gains {out['gain_limit_pct']:.0f} % or more): the jaw moves enough on its "
         "springs for a maximum to lie inside the box, off the corners the paper searched")
+    return v
+
+
+def _reach_verdicts(out: dict[str, Any], *, pulls, teeth) -> dict[str, Any]:
+    """Recruitment at every tooth in words: why the weakest straight bite is out of reach,
+    and whether the min/max effort works as a linear model would."""
+    v: dict[str, Any] = {}
     # Towards the back of the arcade, do the muscles pull the tooth back less?
     backward = -pulls[pulls.food_z_N < 0].groupby("tooth").food_z_N.sum()
     front, back = (float(backward.get(t, 0.0)) for t in (teeth[0], teeth[-1]))
@@ -264,6 +271,13 @@ def _recruitment_verdicts(out: dict[str, Any], *, pulls, rest, teeth, comparison
         ": the muscles of the strongest pattern all work at that fraction, as they would if "
         "the forces were linear in the activations" if out["minmax_dev"] <= MINMAX_LINEAR else
         ", more than the forces' being linear in the activations would allow")
+    return v
+
+
+def _joint_verdicts(out: dict[str, Any]) -> dict[str, Any]:
+    """The working and balancing joints in words: how many readings stay in each band,
+    and the recruitments that pull the working-side condyle down."""
+    v: dict[str, Any] = {}
     for key in ("n_in_half", "n_in_smith"):
         n = out[key]
         v[f"{key}_phrase"] = ("none stays" if not n else f"{n:d} {agrees(n, 'stays', 'stay')}")
@@ -273,6 +287,13 @@ def _recruitment_verdicts(out: dict[str, Any], *, pulls, rest, teeth, comparison
         f"In {counted(n_pulled, 'recruitment')} (at {out['pulled_teeth']}) the "
         "working-side joint's load is negative: its spring is in tension, the condyle pulled "
         "down and away from the skull.")
+    return v
+
+
+def _oat_verdicts(out: dict[str, Any], *, comparison) -> dict[str, Any]:
+    """The one-at-a-time design recruited, in words: how many inputs matter more for the
+    recruited load than for the peak, and whether the stiffnesses are among them."""
+    v: dict[str, Any] = {}
     for side in ("left", "right"):
         n = out[f"oat_{side}_rises"]
         v[f"oat_{side}_rises_text"] = f"{n:d} of the {out['n_oat_inputs']:d} inputs " + (
