@@ -60,6 +60,9 @@ def set_style() -> None:
         "figure.dpi": 100,
         "savefig.dpi": 150,
         "svg.fonttype": "path",
+        # A fixed salt for the ids of clip paths and markers: without it they are random,
+        # and the same figure drawn twice gives two different SVG files.
+        "svg.hashsalt": "jawlab",
         "axes.titleweight": "bold",
         "axes.titlesize": 11,
         "legend.frameon": False,
@@ -67,7 +70,8 @@ def set_style() -> None:
     try:  # inside a kernel: ask the inline backend for SVG
         from matplotlib_inline.backend_inline import set_matplotlib_formats
 
-        set_matplotlib_formats("svg")
+        # No date in the SVG's metadata either: a rerun's figures are the same bytes.
+        set_matplotlib_formats("svg", metadata={"Date": None})
     except ImportError:  # pragma: no cover - matplotlib-inline comes with ipykernel
         pass
 
