@@ -29,12 +29,15 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
 from jawlab.errors import ParameterError
-from jawlab.model.params import JawParams, get_dotted, load_params
+from jawlab.model.params import JawParams, Tooth, get_dotted, load_params
+
+if TYPE_CHECKING:
+    from jawlab.experiments.execute import Executor
 
 __all__ = ["Jaw", "OATAnalysis", "GlobalAnalysis", "max_forces", "morris",
            "oat", "recruit", "sobol"]
@@ -126,8 +129,7 @@ class Jaw:
         """
         from jawlab.model.mjcf import export_xml
 
-        self._params.tooth(tooth)
-        return export_xml(self._params, tooth)
+        return export_xml(self._params, self._params.bite_point(tooth))
 
     # -------------------------------------------------------------- solving
     def peaks(self, teeth: str | Sequence[str] = "all", solver: str = "static",
@@ -154,15 +156,15 @@ class Jaw:
         """
         from jawlab.experiments.displacement import equilibria_table
 
-        self._params.tooth(tooth)
-        return equilibria_table(self._params, tooth, solver, threads=threads)
+        return equilibria_table(self._params, self._params.bite_point(tooth), solver,
+                                threads=threads)
 
-    def _teeth(self, teeth: str | Sequence[str]) -> list[str]:
+    def _teeth(self, teeth: str | Sequence[str]) -> list[Tooth]:
         if isinstance(teeth, str):
-            teeth = list(self._params.teeth) if teeth == "all" else teeth.split(",")
-        chosen = [t.strip() for t in teeth]
-        for t in chosen:
-            self._params.tooth(t)
+            if teeth == "all":
+                return list(self._params.bite_points())
+            teeth = teeth.split(",")
+        chosen = [self._params.bite_point(t.strip()) for t in teeth]
         if len(set(chosen)) != len(chosen):
             raise ParameterError(f"teeth {','.join(chosen)}: a tooth is given more than once")
         return chosen
@@ -199,7 +201,8 @@ def _leaf(doc: Mapping[str, Any], dotted: str) -> Any:
 
 
 # ------------------------------------------------------------------ execution
-def _executor(solver: str, executor, workers, scheduler):
+def _executor(solver: str, executor: Executor | None, workers: int | None,
+              scheduler: str | None) -> Executor:
     from jawlab.experiments.execute import executor_for
 
     return executor if executor is not None else executor_for(solver, workers, scheduler,
@@ -220,8 +223,8 @@ class OATAnalysis:
 
 
 def oat(jaw: Jaw, tooth: str = "M1", parameters: str | Sequence[str] = "paper", *,
-        solver: str = "static", ranges: str | os.PathLike | None = None, executor=None,
-        workers: int | None = None, scheduler: str | None = None,
+        solver: str = "static", ranges: str | os.PathLike | None = None,
+        executor: Executor | None = None, workers: int | None = None, scheduler: str | None = None,
         store_root: str | os.PathLike | None = None) -> OATAnalysis:
     """``jawlab sensitivity oat``: every input of the paper's Table 3 (``parameters``:
     ``paper``, ``all`` or names) moved alone over its range, all 256 patterns solved for
@@ -232,7 +235,7 @@ def oat(jaw: Jaw, tooth: str = "M1", parameters: str | Sequence[str] = "paper", 
     from jawlab.paper.compare import with_flags
 
     params = jaw.model
-    params.tooth(tooth)
+    tooth = params.bite_point(tooth)
     groups = select_groups(parameters, read_ranges(None if ranges is None else str(ranges)))
     result = run_oat(params, tooth=tooth, solver=solver,
                      executor=_executor(solver, executor, workers, scheduler),
@@ -257,12 +260,13 @@ class GlobalAnalysis:
 
 
 def _global(method: str, jaw: Jaw, tooth: str, n: int, *, inputs, seed, second_order, solver,
-            ranges, executor, workers, scheduler, store_root) -> GlobalAnalysis:
+            ranges, executor: Executor | None, workers, scheduler, store_root
+            ) -> GlobalAnalysis:
     from jawlab.experiments import global_sensitivity as gsa
     from jawlab.model.inputs import read_ranges
 
     params = jaw.model
-    params.tooth(tooth)
+    tooth = params.bite_point(tooth)
     factors = gsa.factors_for(inputs, read_ranges(None if ranges is None else str(ranges)))
     try:
         gsa.sample(method, gsa.problem(factors), n=n, seed=seed, second_order=second_order)
@@ -278,9 +282,9 @@ def _global(method: str, jaw: Jaw, tooth: str, n: int, *, inputs, seed, second_o
 
 def sobol(jaw: Jaw, tooth: str = "M1", n: int = 1024, *, inputs: str | Sequence[str] = "paper",
           seed: int = DEFAULT_SEED, second_order: bool = False, solver: str = "kernel",
-          ranges: str | os.PathLike | None = None, executor=None, workers: int | None = None,
-          scheduler: str | None = None, store_root: str | os.PathLike | None = None
-          ) -> GlobalAnalysis:
+          ranges: str | os.PathLike | None = None, executor: Executor | None = None,
+          workers: int | None = None, scheduler: str | None = None,
+          store_root: str | os.PathLike | None = None) -> GlobalAnalysis:
     """``jawlab sensitivity sobol``: Sobol' first-order and total indices of the 15 peak
     forces, base sample size ``n`` (a power of two), inputs sampled together.
 
@@ -288,7 +292,9 @@ def sobol(jaw: Jaw, tooth: str = "M1", n: int = 1024, *, inputs: str | Sequence[
     >>> result.X.shape, result.Y.shape  # N (D + 2) rows of the paper's 29 inputs, 15 peaks
     ((248, 29), (248, 15))
     """
-    if isinstance(n, bool) or not isinstance(n, int) or n < 2 or n & (n - 1):
+    from jawlab.model.inputs import is_power_of_two
+
+    if not is_power_of_two(n):
         raise ParameterError(f"n {n!r}: Sobol' N must be a power of two")
     return _global("sobol", jaw, tooth, n, inputs=inputs, seed=seed, second_order=second_order,
                    solver=solver, ranges=ranges, executor=executor, workers=workers,
@@ -297,9 +303,9 @@ def sobol(jaw: Jaw, tooth: str = "M1", n: int = 1024, *, inputs: str | Sequence[
 
 def morris(jaw: Jaw, tooth: str = "M1", r: int = 20, *, inputs: str | Sequence[str] = "paper",
            seed: int = DEFAULT_SEED, solver: str = "kernel",
-           ranges: str | os.PathLike | None = None, executor=None, workers: int | None = None,
-           scheduler: str | None = None, store_root: str | os.PathLike | None = None
-           ) -> GlobalAnalysis:
+           ranges: str | os.PathLike | None = None, executor: Executor | None = None,
+           workers: int | None = None, scheduler: str | None = None,
+           store_root: str | os.PathLike | None = None) -> GlobalAnalysis:
     """``jawlab sensitivity morris``: Morris elementary effects (mu*, sigma) of the 15 peak
     forces over ``r`` trajectories."""
     if isinstance(r, bool) or not isinstance(r, int) or r < 2:
@@ -319,7 +325,7 @@ def recruit(jaw: Jaw, tooth: str, force: Sequence[float], criterion: str = "sums
     from jawlab.experiments import recruit as run_recruit
 
     params = jaw.model
-    params.tooth(tooth)
+    tooth = params.bite_point(tooth)
     target = [float(v) for v in force]
     if len(target) != 3:
         raise ParameterError(f"force {force!r}: give three components FX, FY, FZ in N")
@@ -335,8 +341,7 @@ def max_forces(jaw: Jaw, tooth: str = "M1", *, solver: str = "static") -> pd.Dat
 
     if tooth == "all":
         return max_forces_teeth(jaw.model, solver=solver)
-    jaw.model.tooth(tooth)
-    return run_max(jaw.model, tooth, solver=solver)
+    return run_max(jaw.model, jaw.model.bite_point(tooth), solver=solver)
 
 
 def read_params(path: str | Path) -> Jaw:

@@ -10,6 +10,7 @@ both, for developers).  Output folders are created only when something is writte
 from __future__ import annotations
 
 import argparse
+import copy
 import errno
 import json
 import os
@@ -19,14 +20,29 @@ from pathlib import Path
 
 from jawlab import __version__
 from jawlab.errors import ExecutionError, NotSettledError, ParameterError, UsageError
-from jawlab.model.params import JawParams, default_params_text, load_params
-from jawlab.outputs import USER_PATH_ERRNOS, OutputSet, write_file
+from jawlab.model.params import JawParams, Tooth, default_params_text, load_params
+from jawlab.outputs import USER_PATH_ERRNOS, OutputSet, check_out_file, write_file
 
 DEBUG_ENV = "JAWLAB_DEBUG"
 
 
+class _HelpFormatter(argparse.HelpFormatter):
+    """argparse's help without the old spellings of an option (:func:`_option`)."""
+
+    def _format_action_invocation(self, action: argparse.Action) -> str:
+        old = getattr(action, "old_spellings", ())
+        if old:
+            action = copy.copy(action)
+            action.option_strings = [s for s in action.option_strings if s not in old]
+        return super()._format_action_invocation(action)
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, with its usage errors as one line (not the usage text and a line)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)  # subcommands' parsers too
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str):  # noqa: D401 - argparse's signature
         print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr)
@@ -48,19 +64,74 @@ def _params(args: argparse.Namespace) -> JawParams:
     return load_params(args.params, args.overrides)
 
 
-def _teeth(params: JawParams, text: str, flag: str = "--teeth") -> list[str]:
-    """``all`` or a comma-separated list of teeth, each known and given once."""
+# ------------------------------------------------------------------ options
+# One spelling per meaning: ``--tooth`` for the bite point (one, a list or all),
+# ``-o``/``--output FILE`` for a command's one output file (``-`` or none: standard
+# output), ``-o``/``--out DIR`` for an output folder (a set of files).  The name says
+# which it takes, a file or a folder.  Earlier spellings (``--teeth``, ``--output DIR``)
+# are still accepted, hidden from --help.
+class _Spelled(argparse.Action):
+    """Store the value, and the spelling given (``args.spelled[dest]``), so that a message
+    names the option as the user wrote it."""
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        setattr(namespace, self.dest, values)
+        namespace.spelled = {**getattr(namespace, "spelled", {}), self.dest: option_string}
+
+
+def _option(p: argparse.ArgumentParser, *spellings: str, old: Sequence[str] = (),
+            **kwargs) -> argparse.Action:
+    """An option under its spellings (``-o``, ``--out``); ``old``: earlier spellings still
+    accepted, not shown by --help."""
+    action = p.add_argument(*spellings, *old, action=_Spelled, **kwargs)
+    action.old_spellings = tuple(old)
+    return action
+
+
+def _spelling(args: argparse.Namespace, dest: str, default: str) -> str:
+    """The option ``dest`` as the command line spelled it (``default`` if not given)."""
+    return getattr(args, "spelled", {}).get(dest) or default
+
+
+def _add_tooth_option(p: argparse.ArgumentParser, help: str, default: str = "M1",
+                      old: Sequence[str] = ()) -> None:
+    _option(p, "--tooth", old=old, default=default, metavar="TOOTH", help=help)
+
+
+def _add_out_file_option(p: argparse.ArgumentParser) -> None:
+    _option(p, "-o", "--output", metavar="FILE", help="write to FILE (default: standard output)")
+
+
+def _add_out_dir_option(p: argparse.ArgumentParser, files: str, default: str | None = None,
+                        old: Sequence[str] = ()) -> None:
+    _option(p, "-o", "--out", old=old, dest="out", metavar="DIR", default=default,
+            required=default is None,
+            help=f"output folder ({files})" if default is None else
+            f"output folder for {files} (default {default})")
+
+
+def _teeth(params: JawParams, args: argparse.Namespace) -> list[Tooth]:
+    """``--tooth``: ``all`` or a comma-separated list of teeth, each known and given once,
+    checked once here."""
+    text, flag = args.tooth, _spelling(args, "tooth", "--tooth")
     if text == "all":
-        return list(params.teeth)
-    teeth = [t.strip() for t in text.split(",") if t.strip()]
-    if not teeth:
+        return list(params.bite_points())
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    if not names:
         raise UsageError(f"{flag}: give 'all' or a comma-separated list such as M1,P3")
-    for t in teeth:
-        params.tooth(t)
+    teeth = [params.bite_point(t) for t in names]
     twice = sorted({t for t in teeth if teeth.count(t) > 1})
     if twice:
         raise UsageError(f"{flag} {text}: {', '.join(twice)} given more than once")
     return teeth
+
+
+def _out_file(args: argparse.Namespace) -> str | None:
+    """``-o FILE``, checked before the work (writable, not a folder); None: standard
+    output."""
+    if args.output not in (None, "-"):
+        check_out_file(args.output, "-o")
+    return args.output
 
 
 def _write(text: str, output: str | None) -> None:
@@ -90,45 +161,35 @@ def cmd_export_mjcf(args: argparse.Namespace) -> None:
     from jawlab.model.mjcf import export_xml
 
     params = _params(args)
-    params.tooth(args.tooth)
-    _write(export_xml(params, args.tooth), args.output)
+    tooth = params.bite_point(args.tooth)
+    _write(export_xml(params, tooth), _out_file(args))
 
 
 def cmd_peaks(args: argparse.Namespace) -> None:
     from jawlab.solvers import peak_table, solve_teeth
 
     params = _params(args)
-    teeth = _teeth(params, args.teeth)
-    if args.threads is not None and args.threads < 1:
-        raise UsageError(f"--threads: must be at least 1, got {args.threads}")
+    teeth = _teeth(params, args)
+    _check_threads(args)
+    output = _out_file(args)
     table = peak_table(solve_teeth(params, teeth, solver=args.solver, threads=args.threads))
-    _write(_format_frame(table, args.format), args.output)
+    _write(_format_frame(table, args.format), output)
 
 
 def cmd_equilibria(args: argparse.Namespace) -> None:
-    import tempfile
-
     from jawlab.experiments.displacement import equilibria_table
 
     params = _params(args)
-    params.tooth(args.tooth)
+    tooth = params.bite_point(args.tooth)
+    _check_threads(args)
+    output = _out_file(args)
+    table = equilibria_table(params, tooth, args.solver, threads=args.threads)
+    _write(_format_frame(table, args.format), output)
+
+
+def _check_threads(args: argparse.Namespace) -> None:
     if args.threads is not None and args.threads < 1:
         raise UsageError(f"--threads: must be at least 1, got {args.threads}")
-    if args.output not in (None, "-"):  # checked before the work: writable, not a folder
-        path = Path(args.output)
-        if path.is_dir():
-            raise UsageError(f"-o {args.output}: is a folder, not a file")
-        parent = path.parent
-        while not parent.exists():
-            parent = parent.parent
-        try:
-            with tempfile.TemporaryFile(dir=parent):
-                pass
-        except OSError:
-            raise UsageError(f"-o {args.output}: cannot write there ({parent} is not a "
-                             "writable folder)") from None
-    table = equilibria_table(params, args.tooth, args.solver, threads=args.threads)
-    _write(_format_frame(table, args.format), args.output)
 
 
 def _solver_names() -> tuple[str, ...]:
@@ -149,8 +210,7 @@ def _add_table_output_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--format", choices=("table", "csv", "json"), default="table",
                    help="output format (default table)")
     p.add_argument("--threads", type=int, default=None, help="MuJoCo threads (default: all cores)")
-    p.add_argument("-o", "--output", metavar="FILE",
-                   help="write to FILE (default: standard output)")
+    _add_out_file_option(p)
 
 
 def _add_solver_option(p: argparse.ArgumentParser, default: str | None = None) -> None:
@@ -192,10 +252,10 @@ def _executor(args: argparse.Namespace):
 _CLAIMED: list[OutputSet] = []  # output folders this command holds; released by main()
 
 
-def _out_dir(text: str, option: str = "--out") -> OutputSet:
-    """Check an output folder and lock it for this run, before any work (a second run
-    into it refuses); its files are written as one set in ``out.writing()``."""
-    out = OutputSet(Path(text), option).claim()
+def _out_dir(args: argparse.Namespace) -> OutputSet:
+    """Check the output folder (``--out``) and lock it for this run, before any work (a
+    second run into it refuses); its files are written as one set in ``out.writing()``."""
+    out = OutputSet(Path(args.out), _spelling(args, "out", "--out")).claim()
     _CLAIMED.append(out)
     return out
 
@@ -215,7 +275,7 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     from jawlab.experiments import sweep
 
     params = _params(args)
-    out = _out_dir(args.output, "-o")
+    out = _out_dir(args)
     table = sweep(params, solver=args.solver, executor=_executor(args), store_root=args.cache)
     with out.writing():
         table.to_csv(out.stage("sweep.csv"), index=False, float_format="%.6f")
@@ -226,9 +286,9 @@ def cmd_contributions(args: argparse.Namespace) -> None:
     from jawlab.experiments import contributions
 
     params = _params(args)
-    params.tooth(args.tooth)
-    out = _out_dir(args.output, "-o")
-    table, models = contributions(params, tooth=args.tooth, solver=args.solver,
+    tooth = params.bite_point(args.tooth)
+    out = _out_dir(args)
+    table, models = contributions(params, tooth=tooth, solver=args.solver,
                                   executor=_executor(args), store_root=args.cache)
     with out.writing():
         table.to_csv(out.stage("contributions.csv"), index=False, float_format="%.6f")
@@ -240,9 +300,9 @@ def cmd_stiffness(args: argparse.Namespace) -> None:
     from jawlab.experiments import stiffness_demo
 
     params = _params(args)
-    params.tooth(args.tooth)
-    out = _out_dir(args.output, "-o")
-    table = stiffness_demo(params, args.tooth, solver=args.solver, executor=_executor(args),
+    tooth = params.bite_point(args.tooth)
+    out = _out_dir(args)
+    table = stiffness_demo(params, tooth, solver=args.solver, executor=_executor(args),
                            store_root=args.cache)
     with out.writing():
         table.to_csv(out.stage("stiffness.csv"), index=False, float_format="%.6f")
@@ -255,10 +315,10 @@ def cmd_sensitivity_oat(args: argparse.Namespace) -> None:
     from jawlab.paper.compare import with_flags
 
     params = _params(args)
-    params.tooth(args.tooth)
+    tooth = params.bite_point(args.tooth)
     groups = select_groups(args.parameters, _ranges(args))  # ParameterError names the input
-    out = _out_dir(args.out)
-    result = oat(params, tooth=args.tooth, solver=args.solver, executor=_executor(args),
+    out = _out_dir(args)
+    result = oat(params, tooth=tooth, solver=args.solver, executor=_executor(args),
                  store_root=args.cache, parameters=groups)
     table4 = with_flags(result.table4())
     with out.writing():
@@ -275,12 +335,14 @@ def _sobol_n(text: str, option: str) -> int | str:
     argparse, so that the one line names the option and the rule."""
     if option == "--n" and text == "auto":
         return "auto"
+    from jawlab.model.inputs import is_power_of_two
+
     try:
         n = int(text)
     except ValueError:
         allowed = "a power of two or 'auto'" if option == "--n" else "a power of two"
         raise UsageError(f"{option} {text}: give {allowed}") from None
-    if n < 2 or n & (n - 1):
+    if not is_power_of_two(n):
         raise UsageError(f"{option} {n}: Sobol' N must be a power of two")
     return n
 
@@ -338,12 +400,12 @@ def _check_size(option: str, rows: int, inputs: int, teeth: int, allow_large: bo
                          "give a smaller value, or --allow-large to run it anyway")
 
 
-def _global_teeth(params: JawParams, text: str) -> list[str] | None:
-    """``--tooth``: one tooth (None: the single-tooth outputs), ``all`` or a list."""
-    if text != "all" and "," not in text:
-        params.tooth(text)
-        return None
-    return _teeth(params, text, "--tooth")
+def _global_teeth(params: JawParams, args: argparse.Namespace) -> tuple[list[Tooth], bool]:
+    """``--tooth``: the teeth checked, and whether several were asked for (``all`` or a
+    list: each table has a tooth column first) rather than one."""
+    if args.tooth != "all" and "," not in args.tooth:
+        return [params.bite_point(args.tooth)], False
+    return _teeth(params, args), True
 
 
 def _save_samples(out: OutputSet, tooth: str | None, result) -> None:
@@ -368,10 +430,10 @@ def cmd_sensitivity_global(args: argparse.Namespace) -> None:
     from jawlab.experiments import global_sensitivity as gsa
 
     params = _params(args)
-    teeth = _global_teeth(params, args.tooth)
+    teeth, several = _global_teeth(params, args)
     factors = gsa.factors_for(args.inputs, _ranges(args))  # ParameterError names the input
     second = getattr(args, "second_order", False)
-    d, count = len(factors), len(teeth or [args.tooth])
+    d, count = len(factors), len(teeth)
     if args.method == "morris":
         n = args.r
         if n >= 2:
@@ -381,7 +443,7 @@ def cmd_sensitivity_global(args: argparse.Namespace) -> None:
         if n == "auto":
             n_max = _sobol_n(args.n_max, "--n-max")
             _check_size(f"--n-max {n_max}", n_max * (d + 2), d, count, args.allow_large)
-            return _sobol_auto(args, params, teeth, factors)
+            return _sobol_auto(args, params, teeth, several, factors)
         _check_size(f"--n {n}", n * (2 * d + 2 if second else d + 2), d, count,
                     args.allow_large)
     try:
@@ -389,10 +451,10 @@ def cmd_sensitivity_global(args: argparse.Namespace) -> None:
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     executor = _executor(args)
-    out = _out_dir(args.out)
+    out = _out_dir(args)
     tables: dict[str, list] = {"indices": [], "conv": [], "s2": []}
     results = {}
-    for tooth in teeth or [args.tooth]:
+    for tooth in teeth:
         result = gsa.run(args.method, params, tooth=tooth, n=n, seed=args.seed,
                          second_order=second, inputs=factors, solver=args.solver,
                          executor=executor, store_root=args.cache)
@@ -404,26 +466,26 @@ def cmd_sensitivity_global(args: argparse.Namespace) -> None:
                                              large=result)
         for key, frame in frames.items():
             if frame is not None:
-                tables[key].append(frame if teeth is None else _with_tooth(frame, tooth))
+                tables[key].append(_with_tooth(frame, tooth) if several else frame)
         results[tooth] = result
-        if teeth is not None:
+        if several:
             _report(f"{tooth}: {len(result.X):,} parameter sets x 256 patterns", args)
     name = f"{args.method}.csv"
     with out.writing():  # the samples and tables of every tooth, as one set
         for tooth, r in results.items():
-            _save_samples(out, None if teeth is None else tooth, r)
+            _save_samples(out, tooth if several else None, r)
         for key, file in (("indices", name), ("conv", "convergence.csv"),
                           ("s2", "sobol_s2.csv")):
             if tables[key]:
                 pd.concat(tables[key], ignore_index=True).to_csv(
                     out.stage(file), index=False, float_format="%.6g")
-    where = "" if teeth is None else f" at {len(teeth)} teeth"
+    where = f" at {len(teeth)} teeth" if several else ""
     _report(f"wrote {out / name} ({len(result.X)} parameter sets x 256 patterns{where}, "
             f"{len(factors)} inputs)", args)
 
 
-def _sobol_auto(args: argparse.Namespace, params: JawParams, teeth: list[str] | None,
-                factors) -> None:
+def _sobol_auto(args: argparse.Namespace, params: JawParams, teeth: list[Tooth],
+                several: bool, factors) -> None:
     """``--n auto``: N chosen per tooth by the chapters' rule (headline outputs only)."""
 
     from jawlab.experiments import global_sensitivity as gsa
@@ -442,7 +504,7 @@ def _sobol_auto(args: argparse.Namespace, params: JawParams, teeth: list[str] | 
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     executor = _executor(args)
-    out = _out_dir(args.out)
+    out = _out_dir(args)
 
     def progress(r) -> None:
         state = (f"rule met, worst headline ST half-width {r.worst_conf:.3f} <= {r.limit:g}"
@@ -452,7 +514,7 @@ def _sobol_auto(args: argparse.Namespace, params: JawParams, teeth: list[str] | 
         _report(f"{r.tooth}: N = {r.n} ({state}); {r.rows_solved:,} parameter sets solved "
                 f"in {r.seconds:.1f} s", args)
 
-    rule = gsa.sobol_by_rule_teeth(params, teeth=teeth or [args.tooth], seed=args.seed,
+    rule = gsa.sobol_by_rule_teeth(params, teeth=teeth, seed=args.seed,
                                    inputs=factors, n_start=n_start, n_max=n_max,
                                    solver=args.solver, executor=executor,
                                    store_root=args.cache, on_tooth=progress)
@@ -464,7 +526,7 @@ def _sobol_auto(args: argparse.Namespace, params: JawParams, teeth: list[str] | 
         rule.trail.drop(columns="seconds").to_csv(out.stage("trail.csv"), index=False,
                                                   float_format="%.6g")
         for tooth, r in rule.results.items():
-            _save_samples(out, None if teeth is None else tooth, r)
+            _save_samples(out, tooth if several else None, r)
     missed = [t for t, r in rule.results.items() if not r.converged]
     _report(f"wrote {out / 'sobol.csv'} and {out / 'teeth.csv'} ({len(rule.results)} teeth, "
             f"{len(factors)} inputs, headline outputs)"
@@ -500,23 +562,24 @@ def _fractions(text: str, flag: str = "--fractions", one: bool = False) -> list[
 
 
 def _free(text: str) -> str:
-    free = text.replace(",", "")
-    if set(free) - set("xyz") or len(set(free)) != len(free) or len(free) == 3:
+    from jawlab.model.directions import free_components
+
+    try:
+        return free_components(text)
+    except ValueError:
         raise UsageError(f"--free {text}: give the components left free, some of x, y, z "
-                         "but not all three, e.g. xz")
-    return free
+                         "but not all three, e.g. xz") from None
 
 
 def cmd_optimize_maxforce(args: argparse.Namespace) -> None:
     from jawlab.experiments import max_forces, max_forces_teeth
 
     params = _params(args)
-    out = _out_dir(args.out)
+    out = _out_dir(args)
     if args.tooth == "all":
         table = max_forces_teeth(params, solver=args.solver)
     else:
-        params.tooth(args.tooth)
-        table = max_forces(params, args.tooth, solver=args.solver)
+        table = max_forces(params, params.bite_point(args.tooth), solver=args.solver)
     with out.writing():
         table.to_csv(out.stage("maxforce.csv"), index=False, float_format="%.6f")
     _report(f"wrote {out / 'maxforce.csv'} (largest vertex gap {table.gap_N.max():.3f} N)", args)
@@ -526,11 +589,11 @@ def cmd_optimize_recruit(args: argparse.Namespace) -> None:
     from jawlab.experiments import recruit
 
     params = _params(args)
-    params.tooth(args.tooth)
+    tooth = params.bite_point(args.tooth)
     target = _target_force(args.force)
     free = _free(args.free)
-    out = _out_dir(args.out)
-    table = recruit(params, args.tooth, target, criterion=args.criterion, solver=args.solver,
+    out = _out_dir(args)
+    table = recruit(params, tooth, target, criterion=args.criterion, solver=args.solver,
                     free=free)
     with out.writing():
         table.to_csv(out.stage("recruit.csv"), index=False, float_format="%.6f")
@@ -541,9 +604,9 @@ def cmd_optimize_bites(args: argparse.Namespace) -> None:
     from jawlab.experiments import occlusal_recruitment
 
     params = _params(args)
-    teeth = _teeth(params, args.tooth, "--tooth")
+    teeth = _teeth(params, args)
     fractions = _fractions(args.fractions)
-    out = _out_dir(args.out)
+    out = _out_dir(args)
     table = occlusal_recruitment(params, teeth, fractions=fractions, solver=args.solver,
                                  progress=not args.quiet)
     with out.writing():
@@ -559,13 +622,13 @@ def cmd_optimize_oat(args: argparse.Namespace) -> None:
     from jawlab.model.inputs import select_groups
 
     params = _params(args)
-    params.tooth(args.tooth)
+    tooth = params.bite_point(args.tooth)
     (fraction,) = _fractions(args.fraction, "--fraction", one=True)
     groups = select_groups(args.parameters, None)  # ParameterError names the input
-    out = _out_dir(args.out)
-    largest = max_forces(params, args.tooth, solver=args.solver).set_index(
+    out = _out_dir(args)
+    largest = max_forces(params, tooth, solver=args.solver).set_index(
         ["location", "direction"]).graded_N[("tooth", "occlusion")]
-    rows = recruitment_oat(params, args.tooth, target_N=[0.0, fraction * largest, 0.0],
+    rows = recruitment_oat(params, tooth, target_N=[0.0, fraction * largest, 0.0],
                            criterion=args.criterion, bite=args.bite, solver=args.solver,
                            parameters=groups, progress=not args.quiet)
     table4 = recruitment_oat_table(rows)
@@ -596,10 +659,9 @@ def _register_optimize(sub) -> None:
              "loads of a recruited occlusal bite", "recruit_oat.csv and recruit_table4.csv")):
         p = opt_sub.add_parser(name, help=helptext)
         _add_params_options(p)
-        p.add_argument("--tooth", default="M1",
-                       help={"maxforce": "bite point, or all (default M1)",
-                             "bites": "bite points: all or a list such as M1,P3 (default M1)",
-                             }.get(name, "bite point (default M1)"))
+        _add_tooth_option(p, {"maxforce": "bite point, or all (default M1)",
+                              "bites": "bite points: all or a list such as M1,P3 (default M1)",
+                              }.get(name, "bite point (default M1)"))
         if name == "bites":
             p.add_argument("--fractions", default="0.25,0.5,0.75",
                            help="bite forces as fractions of each tooth's largest occlusal "
@@ -630,8 +692,7 @@ def _register_optimize(sub) -> None:
                            help="effort minimised (default sumsq)")
         p.add_argument("--solver", choices=("static", "kernel"), default=DEFAULT_SOLVER,
                        help=solver_help)
-        p.add_argument("--out", metavar="DIR", default="results/optimize",
-                       help=f"output folder for {filename} (default results/optimize)")
+        _add_out_dir_option(p, filename, "results/optimize")
         p.add_argument("--quiet", action="store_true", help="no summary line")
         p.set_defaults(func={"maxforce": cmd_optimize_maxforce,
                              "recruit": cmd_optimize_recruit, "bites": cmd_optimize_bites,
@@ -653,10 +714,9 @@ def _register_global(sens_sub) -> None:
         p = sens_sub.add_parser(method, help=helptext + " (the paper's 29 inputs, or more)")
         _add_params_options(p)
         _add_execution_options(p, solver="kernel")
-        p.add_argument("--tooth", default="M1",
-                       help="bite point, 'all' (every tooth of the parameter set) or a "
-                       "comma-separated list; with more than one (or with --n auto), each "
-                       "table has a tooth column first (default M1)")
+        _add_tooth_option(p, "bite point, 'all' (every tooth of the parameter set) or a "
+                          "comma-separated list; with more than one (or with --n auto), each "
+                          "table has a tooth column first (default M1)")
         p.add_argument("--inputs", default="paper",
                        help="inputs varied: 'paper' (the paper's 29: landmarks and the two "
                        "stiffnesses), 'all' (adds the four muscle-strength factors, 33), or "
@@ -692,8 +752,7 @@ def _register_global(sens_sub) -> None:
                        help=f"run an analysis of more than {MAX_EQUILIBRIA:.3g} equilibria "
                        "(refused otherwise, before it starts; one that cannot fit in memory "
                        "is refused regardless)")
-        p.add_argument("--out", metavar="DIR", required=True,
-                       help="output folder (morris.csv or sobol.csv, samples.npz)")
+        _add_out_dir_option(p, "morris.csv or sobol.csv, samples.npz")
         p.set_defaults(func=cmd_sensitivity_global)
 
 
@@ -707,20 +766,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("params", help="print the parameter TOML (defaults, or with overrides)")
     _add_params_options(p)
-    p.add_argument("-o", "--output", metavar="FILE",
-                   help="write to FILE (default: standard output)")
+    _add_out_file_option(p)
     p.set_defaults(func=cmd_params)
 
     p = sub.add_parser("export-mjcf", help="write the model as MJCF XML for plain MuJoCo")
     _add_params_options(p)
-    p.add_argument("--tooth", default="M1", help="bite point (default M1)")
-    p.add_argument("-o", "--output", metavar="FILE",
-                   help="write to FILE (default: standard output)")
+    _add_tooth_option(p, "bite point (default M1)")
+    _add_out_file_option(p)
     p.set_defaults(func=cmd_export_mjcf)
 
     p = sub.add_parser("peaks", help="peak forces over the 256 muscle patterns")
     _add_params_options(p)
-    p.add_argument("--teeth", default="all", help="'all' or a list such as M1,P3 (default all)")
+    _add_tooth_option(p, "bite points: 'all' or a list such as M1,P3 (default all)",
+                      default="all", old=("--teeth",))
     _add_solver_option(p)
     _add_table_output_options(p)
     p.set_defaults(func=cmd_peaks)
@@ -729,7 +787,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="every muscle pattern's equilibrium at one tooth: forces, the "
                        "displacements of the condyles and the bite point, the rotation")
     _add_params_options(p)
-    p.add_argument("--tooth", default="M1", help="bite point (default M1)")
+    _add_tooth_option(p, "bite point (default M1)")
     _add_solver_option(p)
     _add_table_output_options(p)
     p.set_defaults(func=cmd_equilibria)
@@ -737,17 +795,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sweep", help="peaks at every tooth, tooth and both TMJs (Figs 2-4)")
     _add_params_options(p)
     _add_execution_options(p)
-    p.add_argument("-o", "--output", metavar="DIR", default="results/sweep",
-                   help="output folder for sweep.csv (default results/sweep)")
+    _add_out_dir_option(p, "sweep.csv", "results/sweep", old=("--output",))
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("contributions",
                        help="muscle contributions by stepwise regression (Figs 5-6)")
     _add_params_options(p)
     _add_execution_options(p)
-    p.add_argument("--tooth", default="M1", help="bite point (default M1)")
-    p.add_argument("-o", "--output", metavar="DIR", default="results/contributions",
-                   help="output folder (default results/contributions)")
+    _add_tooth_option(p, "bite point (default M1)")
+    _add_out_dir_option(p, "contributions.csv and contribution_models.csv",
+                        "results/contributions", old=("--output",))
     p.set_defaults(func=cmd_contributions)
 
     p = sub.add_parser("stiffness",
@@ -755,9 +812,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "by the paper's factors (the discussion's table)")
     _add_params_options(p)
     _add_execution_options(p)
-    p.add_argument("--tooth", default="M1", help="bite point (default M1)")
-    p.add_argument("-o", "--output", metavar="DIR", default="results/stiffness",
-                   help="output folder for stiffness.csv (default results/stiffness)")
+    _add_tooth_option(p, "bite point (default M1)")
+    _add_out_dir_option(p, "stiffness.csv", "results/stiffness", old=("--output",))
     p.set_defaults(func=cmd_stiffness)
 
     sens = sub.add_parser("sensitivity", help="sensitivity analyses (one-at-a-time, global)")
@@ -765,14 +821,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sens_sub.add_parser("oat", help="the paper's one-at-a-time design (Table 4)")
     _add_params_options(p)
     _add_execution_options(p)
-    p.add_argument("--tooth", default="M1", help="bite point (default M1)")
+    _add_tooth_option(p, "bite point (default M1)")
     p.add_argument("--parameters", default=None,
                    help="rows of the design: 'paper' (the paper's 11 Table 4 inputs), 'all' "
                    "(adds the muscle-strength rows beyond the paper's table) or a "
                    "comma-separated list of row names (default paper)")
     _add_ranges_option(p)
-    p.add_argument("--out", metavar="DIR", required=True,
-                   help="output folder (table4.csv, peaks.csv, design.csv, raw.npz)")
+    _add_out_dir_option(p, "table4.csv, peaks.csv, design.csv, raw.npz")
     p.set_defaults(func=cmd_sensitivity_oat)
     _register_global(sens_sub)
     _register_optimize(sub)

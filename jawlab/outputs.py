@@ -96,6 +96,30 @@ def write_file(text: str | bytes, output: str, option: str = "-o") -> None:
         raise write_error(exc, output, option) from None
 
 
+def _nearest_existing(path: Path) -> Path:
+    """``path`` itself if it exists, else its nearest existing parent (where a folder or
+    a file would be created)."""
+    while not path.exists():
+        path = path.parent
+    return path
+
+
+def check_out_file(text: str, option: str = "-o") -> Path:
+    """An output file (``-o FILE``), checked before any work: not a folder, and in a
+    folder this process can write (it may not exist yet: it is created with the file)."""
+    path = Path(text)
+    if path.is_dir():
+        raise UsageError(f"{option} {text}: is a folder, not a file")
+    parent = _nearest_existing(path.parent)
+    try:
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError:
+        raise UsageError(f"{option} {text}: cannot write there ({parent} is not a "
+                         "writable folder)") from None
+    return path
+
+
 def check_out_dir(text: str, option: str = "--out") -> Path:
     """An output folder, checked before any work (it may not exist yet, but it must be
     creatable: no file in its place, its nearest existing parent a writable folder); it
@@ -104,9 +128,7 @@ def check_out_dir(text: str, option: str = "--out") -> Path:
     try:
         if path.exists() and not path.is_dir():
             raise UsageError(f"{option} {text}: is a file, not a folder")
-        parent = path
-        while not parent.exists():
-            parent = parent.parent
+        parent = _nearest_existing(path)
         for part in path.parts:
             if len(os.fsencode(part)) > os.pathconf(parent, "PC_NAME_MAX"):
                 raise OSError(errno.ENAMETOOLONG, os.strerror(errno.ENAMETOOLONG), text)

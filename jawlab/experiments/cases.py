@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from jawlab.experiments.execute import LocalExecutor
+from jawlab.experiments.execute import Executor, default_executor
 from jawlab.experiments.store import Field, RunStore, default_root, pose_bound, spring_force_bound
 from jawlab.model.directions import DIRECTIONS, LOCATIONS, directional
 from jawlab.model.params import JawParams, validate
@@ -102,7 +102,7 @@ def solve_cases(
     cases: Sequence[tuple[JawParams, str]],
     *,
     solver: str = "static",
-    executor=None,
+    executor: Executor | None = None,
     store_root: Path | str | None = None,
     kind: str = "cases",
     chunk_cases: int | None = None,
@@ -110,11 +110,9 @@ def solve_cases(
 ) -> CaseResults:
     """Solve every (parameters, tooth) case over all 256 patterns, through the store."""
     chosen = get_solver(solver)
-    # The kernel is parallel over every core already: in this process by default.
-    executor = executor or LocalExecutor(1 if solver == "kernel" else None)
+    executor = executor or default_executor(solver)
+    cases = [(p, p.bite_point(tooth)) for p, tooth in cases]  # once; a Tooth passes as it is
     docs = [(p.canonical_json(), tooth) for p, tooth in cases]
-    for p, tooth in cases:
-        p.tooth(tooth)
     size = chunk_cases or chosen.chunk_cases
     chunks = [tuple(docs[i : i + size]) for i in range(0, len(docs), size)]
     identity = {

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -14,13 +15,16 @@ from jawlab.model.params import JawParams
 from jawlab.model.patterns import ACTUATORS, activations
 from jawlab.solvers.registry import DEFAULT_SOLVER
 
+if TYPE_CHECKING:
+    from jawlab.experiments.execute import Executor
+
 #: The stepwise rule's p-values: enter below P_ENTER, leave above P_REMOVE.
 P_ENTER = 0.05
 P_REMOVE = 0.10
 
 
 def contributions(params: JawParams, *, tooth: str = "M1", solver: str = DEFAULT_SOLVER,
-                  executor=None, store_root=None,
+                  executor: Executor | None = None, store_root=None,
                   locations: Sequence[str] = ("tooth", "tmj_left"),
                   p_enter: float = P_ENTER, p_remove: float = P_REMOVE
                   ) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -28,7 +32,7 @@ def contributions(params: JawParams, *, tooth: str = "M1", solver: str = DEFAULT
 
     Returns (per-muscle table, per-model table); see :mod:`jawlab.experiments.regression` for the rule.
     """
-    params.tooth(tooth)
+    tooth = params.bite_point(tooth)
     res = solve_cases([(params, tooth)], solver=solver, executor=executor,
                       store_root=store_root, kind="contributions", chunk_cases=1,
                       desc="muscle contributions")

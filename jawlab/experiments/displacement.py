@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -23,6 +24,9 @@ from jawlab.model.params import JawParams, mirror
 from jawlab.model.patterns import N_PATTERNS, pattern_name
 from jawlab.solvers.registry import DEFAULT_SOLVER, solve_teeth
 from jawlab.solvers.result import Equilibria
+
+if TYPE_CHECKING:
+    from jawlab.experiments.execute import Executor
 
 #: The points whose displacement is reported, in column order.
 POINTS = ("condyle_left", "condyle_right", "bite")
@@ -83,7 +87,7 @@ def equilibria_table(params: JawParams, tooth: str, solver: str = DEFAULT_SOLVER
                      threads: int | None = None) -> pd.DataFrame:
     """Every one of the 256 patterns at ``tooth`` solved now: forces, displacements and the
     rotation (:func:`equilibria_frame`), in pattern order."""
-    params.tooth(tooth)
+    tooth = params.bite_point(tooth)
     (eq,) = solve_teeth(params, [tooth], solver=solver, threads=threads)
     return equilibria_frame(params, eq).sort_values("pattern", ignore_index=True)
 
@@ -159,11 +163,11 @@ class DisplacementSummary:
 
 
 def displacement_summary(params: JawParams, tooth: str = "M1", *, solver: str = DEFAULT_SOLVER,
-                         executor=None, store_root=None) -> DisplacementSummary:
+                         executor: Executor | None = None, store_root=None) -> DisplacementSummary:
     """:class:`DisplacementSummary` of the model: every tooth (the sweep's cases, from the
     results store) and the stiffness levels at ``tooth`` (each level one sweep case at that
     tooth, the cases the stiffness demonstration also solves)."""
-    params.tooth(tooth)
+    tooth = params.bite_point(tooth)
     teeth = sweep_forces(params, solver=solver, executor=executor, store_root=store_root)
     by_tooth = pd.DataFrame(_summary_rows(teeth, [{} for _ in teeth.cases]))
     cases, labels = [], []

@@ -37,7 +37,7 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 from tqdm import tqdm
 
@@ -45,6 +45,24 @@ from jawlab.experiments import progress
 from jawlab.model.compiled import default_threads
 
 OnResult = Callable[[int, Any], None]
+
+
+@runtime_checkable
+class Executor(Protocol):
+    """Where an experiment's chunks of work run: what the experiments call on an executor.
+
+    ``run(fn, tasks, on_result, desc)`` calls ``fn(task)`` for every task (in this
+    process, in worker processes, on a cluster: ``fn`` and the tasks are picklable) and
+    hands each result to ``on_result(index, result)`` in the calling process, as it
+    arrives, in any order; it returns when every task is done, and raises
+    :class:`ExecutionError` when the work cannot be completed.  ``desc`` labels the
+    progress.  An executor of local worker processes says how many in ``workers`` (read
+    where present: with several, each task is given one thread).  :class:`LocalExecutor`
+    and :class:`DaskExecutor` are the two jawlab has; :func:`executor_for` picks one.
+    """
+
+    def run(self, fn: Callable[[Any], Any], tasks: Sequence, on_result: OnResult,
+            desc: str = "") -> None: ...
 SCHEDULER_ENV = "JAWLAB_SCHEDULER"
 WORKER_WAIT_ENV = "JAWLAB_WORKER_WAIT"
 DEFAULT_WORKER_WAIT = 60.0
@@ -420,6 +438,21 @@ def max_workers() -> int:
     return WORKERS_PER_CORE * (os.cpu_count() or 1)
 
 
+def kernel_in_process(solver: str, workers: int | None = None,
+                      scheduler: str | None = None) -> bool:
+    """Whether ``solver``'s work runs in this process: the compiled kernel, parallel over
+    every core by itself, does unless worker processes (``workers``) or a cluster
+    (``scheduler``) are asked for; every other solver runs on worker processes."""
+    return solver == "kernel" and workers is None and not scheduler
+
+
+def default_executor(solver: str) -> LocalExecutor:
+    """The executor of an experiment called with none: this process for the kernel
+    (:func:`kernel_in_process`), else one local worker process per core; never a cluster
+    (a script asks for one with :func:`executor_for` or :func:`make_executor`)."""
+    return LocalExecutor(1 if kernel_in_process(solver) else None)
+
+
 def executor_for(solver: str, workers: int | None = None, scheduler: str | None = None, *,
                  quiet: bool = False, worker_wait: float | None = None,
                  connect_timeout: float | None = None) -> LocalExecutor | DaskExecutor:
@@ -434,8 +467,7 @@ def executor_for(solver: str, workers: int | None = None, scheduler: str | None 
     if workers is not None and workers > max_workers():
         raise UsageError(f"--workers {workers}: at most {max_workers()} "
                          f"({WORKERS_PER_CORE} per core, {os.cpu_count()} cores here)")
-    env_scheduler = os.environ.get(SCHEDULER_ENV, "").strip()
-    if solver == "kernel" and workers is None and not (scheduler or env_scheduler):
+    if kernel_in_process(solver, workers, scheduler or os.environ.get(SCHEDULER_ENV, "").strip()):
         return LocalExecutor(1, quiet=quiet)
     try:
         return make_executor(workers, scheduler, quiet=quiet, worker_wait=worker_wait,

@@ -32,7 +32,7 @@ import io
 import json
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -46,8 +46,11 @@ from jawlab.experiments.store import (
     spring_force_bound,
 )
 from jawlab.model.directions import DIRECTIONS, HEADLINE, LOCATIONS, ST_CONF_LIMIT
-from jawlab.model.inputs import Factor, select_factors
+from jawlab.model.inputs import Factor, is_power_of_two, select_factors
 from jawlab.model.params import CM, JawParams, validate
+
+if TYPE_CHECKING:
+    from jawlab.experiments.execute import Executor
 
 METHODS = ("morris", "sobol")
 #: Confidence level of every interval SALib reports here (bootstrap) ...
@@ -87,7 +90,7 @@ def sample(method: str, spec: dict, *, n: int, seed: int, second_order: bool = F
             raise ValueError("Morris needs at least 2 trajectories (--r)")
         return morris.sample(spec, n, num_levels=num_levels, seed=seed)
     if method == "sobol":
-        if n < 2 or n & (n - 1):
+        if not is_power_of_two(n):
             raise ValueError(f"Sobol' N must be a power of two, got {n}")
         # A copy: the cached rows stay as drawn whatever the caller does with its array.
         return _saltelli(json.dumps(spec, sort_keys=True), n, second_order, seed).copy()
@@ -161,7 +164,7 @@ def peak_chunk(task: PeakChunk) -> np.ndarray:
 
 
 def evaluate(base: JawParams, tooth: str, X: np.ndarray, *, factors: Sequence[Factor] | None = None,
-             solver: str = "kernel", executor=None, store_root=None,
+             solver: str = "kernel", executor: Executor | None = None, store_root=None,
              identity: dict | None = None, chunk_rows: int = CHUNK_ROWS) -> np.ndarray:
     """Outputs Y (rows, 15) for samples X: peaks in :data:`OUTPUTS` order, N.
 
@@ -171,10 +174,10 @@ def evaluate(base: JawParams, tooth: str, X: np.ndarray, *, factors: Sequence[Fa
     solves each row's parameter set over the 256 patterns through the experiments'
     case runner (cross-checks; far slower).
     """
-    from jawlab.experiments.execute import LocalExecutor
+    from jawlab.experiments.execute import default_executor
     from jawlab.solvers.registry import get_solver
 
-    base.tooth(tooth)
+    tooth = base.bite_point(tooth)
     factors = factors_for() if factors is None else list(factors)
     get_solver(solver)
     if solver != "kernel":
@@ -185,8 +188,7 @@ def evaluate(base: JawParams, tooth: str, X: np.ndarray, *, factors: Sequence[Fa
                           kind="global-cases", desc="global sensitivity")
         return res.peaks().reshape(len(cases), len(OUTPUTS))
     packed = pack_samples(base, tooth, X, factors)
-    # In-process by default: the kernel is already parallel over all cores.
-    executor = executor or LocalExecutor(1)
+    executor = executor or default_executor(solver)  # the kernel: in this process
     threads = 1 if getattr(executor, "workers", 1) > 1 else None
     chunks = [packed[i : i + chunk_rows] for i in range(0, len(packed), chunk_rows)]
     from jawlab.solvers.kernel import LAYOUT
@@ -323,7 +325,8 @@ def _identity(method: str, spec: dict, factors: Sequence[Factor], n: int, seed: 
 
 def run(method: str, base: JawParams, *, tooth: str = "M1", n: int, seed: int,
         second_order: bool = False, inputs: str | Sequence[Factor] = "paper",
-        ranges: Mapping[str, Any] | None = None, solver: str = "kernel", executor=None,
+        ranges: Mapping[str, Any] | None = None, solver: str = "kernel",
+        executor: Executor | None = None,
         store_root=None, evaluate_fn: Callable | None = None, X: np.ndarray | None = None,
         Y: np.ndarray | None = None) -> GlobalResult:
     """problem -> sample -> evaluate -> analyze, for the jaw at ``tooth``.
@@ -370,7 +373,7 @@ def run(method: str, base: JawParams, *, tooth: str = "M1", n: int, seed: int,
 
 def convergence(base: JawParams, *, tooth: str = "M1", n: int, seed: int,
                 inputs: str | Sequence[Factor] = "paper", ranges: Mapping[str, Any] | None = None,
-                solver: str = "kernel", executor=None, store_root=None,
+                solver: str = "kernel", executor: Executor | None = None, store_root=None,
                 headline=HEADLINE,
                 large: GlobalResult | None = None) -> pd.DataFrame:
     """Sobol' at N and 2N: the largest confidence half-width of S1 and ST per output, and
@@ -410,7 +413,8 @@ def convergence(base: JawParams, *, tooth: str = "M1", n: int, seed: int,
 def sobol_second_order(params: JawParams, *, tooth: str, n: int, seed: int,
                        outputs: Sequence[tuple[str, str]] = HEADLINE,
                        inputs: str | Sequence[Factor] = "paper", solver: str = "kernel",
-                       executor=None, store_root=None) -> tuple[pd.DataFrame, pd.DataFrame]:
+                       executor: Executor | None = None, store_root=None
+                       ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Second-order Sobol' indices for a few ``outputs`` only: the full second-order
     sample is evaluated (all 15 peaks, kept in the results store under the identity
     ``jawlab sensitivity sobol --second-order`` uses) but SALib's slow S2 bootstrap runs
@@ -430,13 +434,9 @@ def global_executor(workers: int | None = None, scheduler: str | None = None):
     """The executor for the compiled kernel, as ``jawlab sensitivity sobol`` picks it:
     in this process (the kernel is parallel over all cores) unless ``workers`` or a
     scheduler (argument or ``$JAWLAB_SCHEDULER``) asks otherwise.  Always quiet."""
-    import os
+    from jawlab.experiments.execute import executor_for
 
-    from jawlab.experiments.execute import SCHEDULER_ENV, LocalExecutor, make_executor
-
-    if workers is None and not (scheduler or os.environ.get(SCHEDULER_ENV)):
-        return LocalExecutor(1, quiet=True)
-    return make_executor(workers, scheduler, quiet=True)
+    return executor_for("kernel", workers, scheduler, quiet=True)
 
 
 # ------------------------------------------------------------------ N chosen by the rule
@@ -475,7 +475,7 @@ class RuleResult:
 
 
 def _power_of_two(value: int, name: str) -> int:
-    if isinstance(value, bool) or int(value) != value or value < 2 or int(value) & (int(value) - 1):
+    if isinstance(value, bool) or int(value) != value or not is_power_of_two(int(value)):
         raise ValueError(f"{name} must be a power of two (at least 2), got {value}")
     return int(value)
 
@@ -519,7 +519,8 @@ def sobol_by_rule(base: JawParams, *, tooth: str = "M1", seed: int,
                   inputs: str | Sequence[Factor] = "paper",
                   ranges: Mapping[str, Any] | None = None, limit: float = ST_CONF_LIMIT,
                   n_start: int = 256, n_max: int = 8192, outputs: Sequence = HEADLINE,
-                  solver: str = "kernel", executor=None, store_root=None, known=None,
+                  solver: str = "kernel", executor: Executor | None = None, store_root=None,
+                  known=None,
                   evaluate_fn: Callable | None = None) -> RuleResult:
     """Sobol' indices at the base sample size N the chapters' rule chooses at ``tooth``.
 
@@ -550,7 +551,7 @@ def sobol_by_rule(base: JawParams, *, tooth: str = "M1", seed: int,
         if o not in OUTPUTS:
             raise ValueError(f"unknown output {o!r}")
     if evaluate_fn is None:
-        base.tooth(tooth)
+        tooth = base.bite_point(tooth)
     factors = factors_for(inputs, ranges)
     spec = problem(factors)
     have = _known_rows(known)
@@ -645,8 +646,7 @@ def sobol_by_rule_teeth(base: JawParams, *, teeth: Sequence[str] | None = None, 
     ``on_tooth`` is called with each tooth's result as it is done (progress).  Other
     keyword arguments go to :func:`sobol_by_rule`."""
     teeth = list(base.teeth) if teeth is None else list(teeth)
-    for t in teeth:
-        base.tooth(t)
+    teeth = [base.bite_point(t) for t in teeth]
     known = dict(known or {})
     unknown = set(known) - set(teeth)
     if unknown:

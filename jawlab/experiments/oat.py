@@ -6,6 +6,7 @@ import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -17,6 +18,9 @@ from jawlab.model.inputs import Group
 from jawlab.model.params import JawParams
 from jawlab.model.patterns import pattern_name
 from jawlab.solvers.registry import DEFAULT_SOLVER
+
+if TYPE_CHECKING:
+    from jawlab.experiments.execute import Executor
 
 
 @dataclass
@@ -111,13 +115,14 @@ def table4_from_raw(out: Path | str) -> pd.DataFrame:
     return table4_from_peaks(peaks_long(design, res))
 
 
-def oat(params: JawParams, *, tooth: str = "M1", solver: str = DEFAULT_SOLVER, executor=None,
+def oat(params: JawParams, *, tooth: str = "M1", solver: str = DEFAULT_SOLVER,
+        executor: Executor | None = None,
         store_root=None, parameters: str | Sequence[str] | Sequence[Group] | None = None,
         ranges=None, chunk_cases: int | None = None) -> OATResult:
     """The one-at-a-time sensitivity analysis at ``tooth``: the paper's Table 4 rows by
     default; ``parameters``: ``all`` (with the rows beyond the paper's table), group names
     or groups (:mod:`jawlab.model.inputs`); ``ranges``: a ranges document."""
-    params.tooth(tooth)
+    tooth = params.bite_point(tooth)
     design = oat_design_for(params, parameters, ranges)
     cases = [(s.apply(params), tooth) for s in design]
     results = solve_cases(cases, solver=solver, executor=executor, store_root=store_root,

@@ -5,6 +5,7 @@ stiffness or both scaled by the paper's factors, and what that does to the peaks
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -14,6 +15,9 @@ from jawlab.model.inputs import paper_groups
 from jawlab.model.names import STIFFNESS_CASES
 from jawlab.model.params import JawParams
 from jawlab.solvers.registry import DEFAULT_SOLVER
+
+if TYPE_CHECKING:
+    from jawlab.experiments.execute import Executor
 
 
 def stiffness_factors() -> tuple[float, ...]:
@@ -33,7 +37,7 @@ def stiffness_factors() -> tuple[float, ...]:
 
 
 def stiffness_demo(params: JawParams, tooth: str = "M1", *, factors: Sequence[float] | None = None,
-                   solver: str = DEFAULT_SOLVER, executor=None, store_root=None,
+                   solver: str = DEFAULT_SOLVER, executor: Executor | None = None, store_root=None,
                    skip_unsolvable: bool = False) -> pd.DataFrame:
     """Peak forces with the food at ``tooth`` when the TMJ stiffness, the food stiffness or
     both are multiplied by each factor (default :func:`stiffness_factors`).

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -12,8 +13,12 @@ from jawlab.model.params import JawParams
 from jawlab.solvers.peaks import peak_table
 from jawlab.solvers.registry import DEFAULT_SOLVER
 
+if TYPE_CHECKING:
+    from jawlab.experiments.execute import Executor
 
-def sweep(params: JawParams, *, solver: str = DEFAULT_SOLVER, executor=None, store_root=None,
+
+def sweep(params: JawParams, *, solver: str = DEFAULT_SOLVER, executor: Executor | None = None,
+          store_root=None,
           teeth: Sequence[str] | None = None) -> pd.DataFrame:
     """Peaks at every tooth for the tooth and both TMJs (Figs 2-4), one row per
     tooth x location x direction with the producing pattern."""
@@ -23,7 +28,8 @@ def sweep(params: JawParams, *, solver: str = DEFAULT_SOLVER, executor=None, sto
     return peak_table(res.equilibria(i, solver) for i in range(len(teeth)))
 
 
-def sweep_forces(params: JawParams, *, solver: str = DEFAULT_SOLVER, executor=None,
+def sweep_forces(params: JawParams, *, solver: str = DEFAULT_SOLVER,
+                 executor: Executor | None = None,
                  store_root=None) -> CaseResults:
     """The raw forces of every tooth x pattern behind :func:`sweep` (the same cases, read
     from the same entry of the results store)."""

@@ -18,8 +18,9 @@ import pandas as pd
 
 from jawlab.experiments import global_sensitivity as gsa
 from jawlab.experiments.cases import CaseResults, solve_cases
-from jawlab.experiments.execute import LocalExecutor
+from jawlab.experiments.execute import Executor, LocalExecutor
 from jawlab.model.directions import LOCATIONS
+from jawlab.model.inputs import is_power_of_two
 from jawlab.model.params import JawParams
 from jawlab.model.patterns import pattern_name
 
@@ -39,7 +40,7 @@ def agreement_sample(n_sets: int, seed: int, inputs: str | Sequence = "all") -> 
     ``k`` rows of ``n_sets`` are the ``k``-row sample of the same seed."""
     from scipy.stats import qmc
 
-    if n_sets < 1 or n_sets & (n_sets - 1):
+    if not is_power_of_two(n_sets, least=1):
         raise ValueError(f"the number of parameter sets must be a power of two, got {n_sets}")
     spec = gsa.problem(gsa.factors_for(inputs))
     bounds = np.asarray(spec["bounds"], dtype=float)
@@ -52,7 +53,7 @@ def kernel_agreement(params: JawParams, n_sets: int, seed: int, *,
                      solvers: Sequence[str] = ("static", "dynamic"),
                      sets: Mapping[str, int] | None = None,
                      inputs: str | Sequence = "all", teeth: Sequence[str] | None = None,
-                     executor=None, store_root=None) -> pd.DataFrame:
+                     executor: Executor | None = None, store_root=None) -> pd.DataFrame:
     """The kernel against each of ``solvers`` over ``n_sets`` parameter sets of
     :func:`agreement_sample` (around ``params``), at each of ``teeth`` (default: all)
     for all 256 patterns.

@@ -30,6 +30,21 @@ HEADLINE = (("tooth", "retraction"), ("tooth", "protrusion"), ("tooth", "occlusi
 ST_CONF_LIMIT = 0.05
 
 
+def free_components(free: str) -> str:
+    """The components of a target force left free (``"xz"``, or ``"x,z"``): some of x, y
+    and z, each once, not all three (a target with none fixed prescribes nothing).
+    :class:`ValueError` otherwise; the one check behind ``--free`` and
+    :func:`jawlab.recruit`'s ``free``.
+
+    >>> free_components("x,z"), free_components("")
+    ('xz', '')
+    """
+    axes = free.replace(",", "")
+    if set(axes) - set("xyz") or len(set(axes)) != len(axes) or len(axes) == 3:
+        raise ValueError(f"free components must be a proper subset of xyz, got {free!r}")
+    return axes
+
+
 def directional(force: np.ndarray, direction: str) -> np.ndarray:
     """The component of ``force`` (..., 3) in one of the five directions."""
     axis, sign = DIRECTIONS[direction]

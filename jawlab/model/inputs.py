@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import numbers
 import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -198,6 +199,19 @@ def _numbers(entry: Mapping[str, Any], key: str, name: str, count: int | None,
     if key == "bounds" and not values[0] < values[1]:
         raise ParameterError(f"ranges: {name}.bounds: lower must be below upper, got {values!r}")
     return [float(v) for v in values]
+
+
+def is_power_of_two(n: object, least: int = 2) -> bool:
+    """Whether ``n`` is an integer power of two, at least ``least``: a Sobol' base sample
+    size N (2, 4, 8, ...; the sequence's balance holds at powers of two), or with
+    ``least=1`` a number of Sobol' points.  The one check behind ``--n``, ``n_start``,
+    ``n_max`` and :func:`jawlab.sobol`'s ``n``; each caller words its own message.
+
+    >>> [k for k in (0, 1, 2, 3, 256, 1000, True) if is_power_of_two(k)]
+    [2, 256]
+    """
+    return (isinstance(n, numbers.Integral) and not isinstance(n, bool) and n >= least
+            and not n & (n - 1))
 
 
 def default_ranges_text() -> str:

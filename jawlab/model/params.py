@@ -16,7 +16,7 @@ import copy
 import json
 import math
 import tomllib
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -390,13 +390,68 @@ class JawParams:
         return tuple(self.doc["teeth"])
 
     def tooth(self, name: str) -> np.ndarray:
-        """m, the bite point of a left lower tooth."""
+        """m, the bite point of a left lower tooth (for the places that need the position:
+        the MJCF, the balance of forces, the kernel's packed vector)."""
         try:
             return np.array(self.doc["teeth"][name]) * CM
         except KeyError:
             raise ParameterError(
                 f"teeth.{name}: unknown tooth (known: {', '.join(self.teeth)})"
             ) from None
+
+    def bite_point(self, name: str | Tooth) -> Tooth:
+        """The tooth ``name`` checked once against these parameters (:class:`ParameterError`
+        naming it if unknown), as the :class:`Tooth` value that is passed on; a
+        :class:`Tooth` is returned as it is (it was checked where it was made).
+
+        >>> m1 = default_params().bite_point("M1")
+        >>> m1, m1.position  # the name, and the bite point in m
+        ('M1', (0.0212, -0.0432, 0.0506))
+        >>> default_params().bite_point("M9")
+        Traceback (most recent call last):
+        ...
+        jawlab.errors.ParameterError: teeth.M9: unknown tooth (known: I1, I2, C1, P3, P4, M1, M2, M3)
+        """
+        if isinstance(name, Tooth):
+            return name
+        return Tooth(name, tuple(float(v) for v in self.tooth(name)))
+
+    def bite_points(self) -> tuple[Tooth, ...]:
+        """Every tooth of these parameters, in their order, as :class:`Tooth` values."""
+        return tuple(self.bite_point(name) for name in self.teeth)
+
+
+class Tooth(str):
+    """A tooth name checked against a parameter set (made by :meth:`JawParams.bite_point`
+    at the door: the command line, the Python API, an experiment called directly), passed
+    down instead of checking the name again at every layer.
+
+    It *is* the name (a ``str``), so tables, messages and the results store's keys see
+    exactly the text they saw before; ``position`` is the bite point (m, the paper's axes)
+    in the parameter set that checked it.  A set derived from that one (a sample row, an
+    override) may move the bite point: what needs the position asks the set it solves
+    (:meth:`JawParams.tooth`).  Immutable, like the ``str`` it is.
+    """
+
+    position: tuple[float, float, float]
+
+    def __new__(cls, name: str, position: Sequence[float]) -> Tooth:
+        self = super().__new__(cls, name)
+        object.__setattr__(self, "position", tuple(float(v) for v in position))
+        return self
+
+    @property
+    def name(self) -> str:
+        return str(self)
+
+    def __setattr__(self, key: str, value: Any) -> None:
+        raise AttributeError(f"Tooth is immutable (cannot set {key!r})")
+
+    def __delattr__(self, key: str) -> None:
+        raise AttributeError(f"Tooth is immutable (cannot delete {key!r})")
+
+    def __reduce__(self):  # pickled to worker processes and dask workers as it is
+        return (Tooth, (str(self), self.position))
 
 
 def mirror(point: np.ndarray) -> np.ndarray:

@@ -247,8 +247,7 @@ def solve_cases_now(
     """Equilibria of each (parameters, tooth) case in this process (default: all 256
     patterns)."""
     chosen = get_solver(solver)
-    for params, tooth in cases:
-        params.tooth(tooth)  # a clear error naming an unknown tooth
+    cases = [(p, p.bite_point(t)) for p, t in cases]  # a clear error naming an unknown tooth
     prepared = [chosen.prepare(p, t) for p, t in cases]
     return chosen.solve(prepared, activations() if activation is None else activation,
                         threads=threads)

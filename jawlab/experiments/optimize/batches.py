@@ -123,7 +123,7 @@ def recruitment_oat(params: JawParams, tooth: str = "M1", *, target_N: Sequence[
     terminal's stderr."""
     from jawlab.experiments.designs import oat_design_for
 
-    params.tooth(tooth)
+    tooth = params.bite_point(tooth)
     if bite not in BITES:
         raise ValueError(f"unknown bite {bite!r} (choose from {', '.join(BITES)})")
     target = np.asarray(target_N, dtype=float)

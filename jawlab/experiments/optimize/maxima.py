@@ -36,7 +36,7 @@ def max_forces(params: JawParams, tooth: str = "M1", *, solver: str = DEFAULT_SO
     solver's optimum falls short of its best vertex, which only rounding could do, the
     vertex is reported) and the activations reproduce ``graded_N``.
     """
-    params.tooth(tooth)
+    tooth = params.bite_point(tooth)
     get_solver(solver)  # an unknown solver is refused before the search
     search = _Search(params, tooth)
     vertices = activations()

@@ -20,6 +20,7 @@ from jawlab.experiments.optimize.search import (
     _Search,
     _starts,
 )
+from jawlab.model.directions import free_components
 from jawlab.model.params import JawParams
 from jawlab.model.patterns import activations
 from jawlab.solvers.registry import DEFAULT_SOLVER, get_solver
@@ -166,10 +167,9 @@ AnyBody's criterion; among its optima, the one of least sum of squares).
     target = np.asarray(target_N, dtype=float)
     if target.shape != (3,) or not np.all(np.isfinite(target)):
         raise ValueError(f"the target must be three finite numbers (N), got {target_N!r}")
-    if set(free) - set("xyz") or len(set(free)) != len(free) or len(free) == 3:
-        raise ValueError(f"free components must be a proper subset of xyz, got {free!r}")
+    free = free_components(free)
     fixed = [i for i, c in enumerate("xyz") if c not in free]
-    params.tooth(tooth)
+    tooth = params.bite_point(tooth)
     get_solver(solver)
     search = _Search(params, tooth)
     scale = max(float(np.linalg.norm(target[fixed])), 1.0)
