@@ -93,3 +93,94 @@ def test_console_script_and_argparse_errors_exit_2():
     assert proc.returncode == 2 and proc.stderr.strip() == (
         "jawlab: error: teeth.Z: unknown tooth (known: I1, I2, C1, P3, P4, M1, M2, M3)"
     )
+
+
+# ------------------------------------------------------------------ one spelling per option
+def _parsed(argv):
+    from jawlab.cli import build_parser
+
+    args = vars(build_parser().parse_args(argv))
+    args.pop("spelled", None)  # which spelling was given: only for the messages
+    return args
+
+
+OUT_DIR = "/tmp/jawlab-spelling-test"
+
+
+@pytest.mark.parametrize("new, old", [
+    # --tooth for one bite point or a list; --teeth is the old spelling of peaks
+    (["peaks", "--tooth", "M1,P3"], ["peaks", "--teeth", "M1,P3"]),
+    # -o/--out DIR for a folder; --output DIR is the old spelling where it was one
+    *[([cmd, "--out", OUT_DIR], [cmd, old, OUT_DIR])
+      for cmd in ("sweep", "contributions", "stiffness") for old in ("--output", "-o")],
+    *[(["sensitivity", m, "--out", OUT_DIR], ["sensitivity", m, "-o", OUT_DIR])
+      for m in ("oat", "morris", "sobol")],
+    *[(["optimize", p, "--out", OUT_DIR, *extra], ["optimize", p, "-o", OUT_DIR, *extra])
+      for p, extra in (("maxforce", []), ("recruit", ["--force", "0,100,0"]),
+                       ("bites", []), ("oat", []))],
+    # -o/--output FILE for a command's one file
+    *[([cmd, "--output", "x.txt"], [cmd, "-o", "x.txt"])
+      for cmd in ("params", "export-mjcf", "peaks", "equilibria")],
+])
+def test_every_command_takes_each_spelling_of_an_option_alike(new, old):
+    assert _parsed(new) == _parsed(old)
+
+
+@pytest.mark.parametrize("command, hidden, shown", [
+    (["peaks"], "--teeth", "--tooth"),
+    (["sweep"], "--output", "--out"),
+    (["contributions"], "--output", "--out"),
+    (["stiffness"], "--output", "--out"),
+])
+def test_old_spellings_are_accepted_but_not_shown(capsys, command, hidden, shown):
+    code, out, _ = run(capsys, *command, "--help")
+    assert code == 0 and shown in out and hidden not in out
+
+
+def test_a_message_names_the_option_as_spelled(capsys):
+    for flag in ("--teeth", "--tooth"):
+        code, _, err = run(capsys, "peaks", flag, "M1,M1")
+        assert code == 2 and err.startswith(f"jawlab: error: {flag} M1,M1: M1 given more")
+
+
+def test_the_old_spelling_gives_the_same_table(capsys):
+    new = run(capsys, "peaks", "--tooth", "P3", "--format", "csv")
+    old = run(capsys, "peaks", "--teeth", "P3", "--format", "csv")
+    assert new[0] == old[0] == 0 and new[1] == old[1] and "P3" in new[1]
+
+
+# ------------------------------------------------------------------ validation at the door
+def test_sobol_checks_the_tooth_once_on_the_way_to_the_kernel(tmp_path, capsys, monkeypatch):
+    """`jawlab sensitivity sobol` looks a tooth name up once (at the door); below it the
+    checked Tooth is passed on, and only the kernel's packed vector asks for the position."""
+    import numpy as np
+
+    from jawlab.model import params as P
+    from jawlab.solvers import kernel
+
+    rng = np.random.default_rng(0)
+    monkeypatch.setattr(kernel, "peak_forces",  # no solve: the path is under test
+                        lambda packed, _acts: rng.uniform(1, 100, (len(packed), 3, 5)))
+    lookups, positions = [], []
+    bite_point, tooth = P.JawParams.bite_point, P.JawParams.tooth
+
+    def counted_bite_point(self, name):
+        if not isinstance(name, P.Tooth):
+            lookups.append(name)
+        return bite_point(self, name)
+
+    def counted_tooth(self, name):
+        positions.append(name)
+        return tooth(self, name)
+
+    monkeypatch.setattr(P.JawParams, "bite_point", counted_bite_point)
+    monkeypatch.setattr(P.JawParams, "tooth", counted_tooth)
+    for teeth, n_teeth in (("P3", 1), ("M1,I1", 2)):
+        lookups.clear(), positions.clear()
+        code, _, err = run(capsys, "sensitivity", "sobol", "--n", "2", "--tooth", teeth,
+                           "--cache", str(tmp_path / "cache"), "--quiet",
+                           "--out", str(tmp_path / teeth))
+        assert code == 0, err
+        assert lookups == teeth.split(",")  # each name checked once, at the door
+        # ... plus each tooth's position once, for the kernel's packed parameters
+        assert sorted(positions) == sorted(teeth.split(",") * 2) and len(positions) == 2 * n_teeth

@@ -209,3 +209,52 @@ def test_cli_sensitivity_oat_subset(tmp_path, capsys):
     assert code == 2 and "jaw_size" in capsys.readouterr().err
     code = main(["sweep", "--workers", "0", "-o", str(tmp_path)])
     assert code == 2
+
+
+# ------------------------------------------------------------------ the executor protocol
+def test_an_executor_is_anything_with_run(params, tmp_path, monkeypatch):
+    """jawlab's two executors satisfy :class:`Executor`; so does a caller's own (here one
+    that records the chunks it was given), and the experiments use it as they use theirs."""
+    from jawlab.experiments.execute import DaskExecutor, Executor
+
+    assert isinstance(LocalExecutor(1), Executor)
+    assert isinstance(DaskExecutor("tcp://127.0.0.1:9"), Executor)
+    assert not isinstance(object(), Executor)
+
+    class Recording:
+        def __init__(self):
+            self.tasks = 0
+
+        def run(self, fn, tasks, on_result, desc=""):
+            for i, task in enumerate(tasks):
+                self.tasks += 1
+                on_result(i, fn(task))
+
+    mine = Recording()
+    assert isinstance(mine, Executor)
+    res = solve_cases([(params, "M1")], executor=mine, store_root=tmp_path, kind="t")
+    assert mine.tasks == 1
+    again = solve_cases([(params, "M1")], executor=LocalExecutor(1), store_root=tmp_path,
+                        kind="t")
+    assert again.stats.reused == 1 and np.array_equal(res.food, again.food)
+
+
+def test_the_kernel_runs_in_this_process_unless_told_otherwise(monkeypatch):
+    from jawlab.experiments.execute import (
+        SCHEDULER_ENV,
+        default_executor,
+        executor_for,
+        kernel_in_process,
+    )
+
+    monkeypatch.delenv(SCHEDULER_ENV, raising=False)
+    assert kernel_in_process("kernel") and not kernel_in_process("static")
+    assert not kernel_in_process("kernel", workers=2)
+    assert not kernel_in_process("kernel", scheduler="tcp://127.0.0.1:9")
+    assert default_executor("kernel").workers == 1
+    assert default_executor("static").workers == LocalExecutor().workers
+    assert executor_for("kernel").workers == 1
+    assert executor_for("kernel", workers=2).workers == 2
+    monkeypatch.setenv(SCHEDULER_ENV, "tcp://127.0.0.1:9")
+    assert not hasattr(executor_for("kernel"), "workers")  # the cluster, as asked
+    assert default_executor("kernel").workers == 1  # a script without an executor: here

@@ -123,3 +123,63 @@ def test_canonical_json_changes_with_any_value(params):
     other = params.replace(**{"tmj.position": [4.81, 0.02, 0.77]})
     assert other.canonical_json() != params.canonical_json()
     assert math.isclose(other.tmj_left[2], 0.0077)
+
+
+# ------------------------------------------------------------------ a tooth checked once
+def test_bite_point_checks_a_tooth_once_into_a_value_passed_on():
+    import pickle
+
+    from jawlab.model.params import Tooth
+
+    params = default_params()
+    m1 = params.bite_point("M1")
+    assert isinstance(m1, Tooth) and m1 == "M1" and m1.name == "M1"
+    assert hash(m1) == hash("M1") and f"{m1}" == "M1" and repr(m1) == "'M1'"
+    np.testing.assert_array_equal(m1.position, params.tooth("M1"))
+    assert params.bite_point(m1) is m1  # checked where it was made: not looked up again
+    back = pickle.loads(pickle.dumps(m1))  # to worker processes and dask workers
+    assert isinstance(back, Tooth) and back == "M1" and back.position == m1.position
+    with pytest.raises(AttributeError):
+        m1.position = (0.0, 0.0, 0.0)
+    with pytest.raises(ParameterError, match=r"teeth\.M9: unknown tooth \(known: I1, "):
+        params.bite_point("M9")
+    assert params.bite_points() == params.teeth
+    assert all(isinstance(t, Tooth) for t in params.bite_points())
+
+
+def test_one_check_each_for_sobol_n_and_the_free_components():
+    """The power of two behind --n, n_start/n_max and jawlab.sobol's n, and the free
+    components behind --free and jawlab.recruit's free, are one function each: every door
+    accepts and refuses the same values."""
+    import doctest
+
+    from jawlab.cli import _free, _sobol_n
+    from jawlab.errors import UsageError
+    from jawlab.experiments.global_sensitivity import _power_of_two
+    from jawlab.model import directions, inputs
+    from jawlab.model import params as params_module
+    from jawlab.model.directions import free_components
+    from jawlab.model.inputs import is_power_of_two
+
+    for n in (0, 1, 2, 3, 4, 6, 8, 1000, 1024, -4):
+        ok = is_power_of_two(n)
+        assert ok == (n >= 2 and bin(n).count("1") == 1)
+        for check in (lambda: _sobol_n(str(n), "--n"), lambda: _power_of_two(n, "n_max")):
+            if ok:
+                assert check() == n
+            else:
+                with pytest.raises(ValueError, match="power of two"):
+                    check()
+    assert not is_power_of_two(True) and not is_power_of_two(2.0)
+    assert is_power_of_two(1, least=1) and is_power_of_two(np.int64(64))
+    for text, ok in (("", ""), ("xz", "xz"), ("x,z", "xz"), ("y", "y"), ("xyz", None),
+                     ("xx", None), ("q", None)):
+        if ok is None:
+            with pytest.raises(ValueError, match="free components"):
+                free_components(text)
+            with pytest.raises(UsageError, match="--free"):
+                _free(text)
+        else:
+            assert free_components(text) == _free(text) == ok
+    for module in (params_module, inputs, directions):
+        assert doctest.testmod(module).failed == 0
