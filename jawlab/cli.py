@@ -17,11 +17,15 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from jawlab import __version__
 from jawlab.errors import ExecutionError, NotSettledError, ParameterError, UsageError
 from jawlab.model.params import JawParams, Tooth, default_params_text, load_params
 from jawlab.outputs import USER_PATH_ERRNOS, OutputSet, check_out_file, write_file
+
+if TYPE_CHECKING:
+    from jawlab.experiments.execute import Executor
 
 DEBUG_ENV = "JAWLAB_DEBUG"
 
@@ -241,7 +245,7 @@ def _add_execution_options(p: argparse.ArgumentParser, *, solver: str | None = N
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
 
 
-def _executor(args: argparse.Namespace):
+def _executor(args: argparse.Namespace) -> Executor:
     from jawlab.experiments.execute import executor_for
 
     return executor_for(args.solver, args.workers, args.scheduler, quiet=args.quiet,

@@ -430,7 +430,7 @@ def sobol_second_order(params: JawParams, *, tooth: str, n: int, seed: int,
                    outputs=tuple(tuple(o) for o in outputs))
 
 
-def global_executor(workers: int | None = None, scheduler: str | None = None):
+def global_executor(workers: int | None = None, scheduler: str | None = None) -> Executor:
     """The executor for the compiled kernel, as ``jawlab sensitivity sobol`` picks it:
     in this process (the kernel is parallel over all cores) unless ``workers`` or a
     scheduler (argument or ``$JAWLAB_SCHEDULER``) asks otherwise.  Always quiet."""
