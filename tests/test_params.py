@@ -183,3 +183,26 @@ def test_one_check_each_for_sobol_n_and_the_free_components():
             assert free_components(text) == _free(text) == ok
     for module in (params_module, inputs, directions):
         assert doctest.testmod(module).failed == 0
+
+
+def test_no_layer_looks_a_tooth_up_only_to_check_it():
+    """A bare ``params.tooth(name)`` statement (the position thrown away) is a check made
+    again below the door; the door makes a :class:`Tooth` (``bite_point``) and passes it
+    on.  (The book's notebook command, ``jawlab/book``, checks its notebook parameter at
+    its own door.)"""
+    import ast
+    from pathlib import Path
+
+    import jawlab
+
+    root = Path(jawlab.__file__).parent
+    bare = []
+    for path in sorted(root.rglob("*.py")):
+        if path.relative_to(root).parts[0] == "book":
+            continue
+        for node in ast.walk(ast.parse(path.read_text("utf-8"))):
+            if (isinstance(node, ast.Expr) and isinstance(node.value, ast.Call)
+                    and isinstance(node.value.func, ast.Attribute)
+                    and node.value.func.attr in ("tooth", "bite_point")):
+                bare.append(f"{path.relative_to(root)}:{node.lineno}")
+    assert bare == []

@@ -15,7 +15,13 @@ from jawlab.experiments.displacement import (
     displacement_summary,
     equilibria_table,
 )
-from jawlab.experiments.execute import DaskExecutor, LocalExecutor, make_executor
+from jawlab.experiments.execute import (
+    DaskExecutor,
+    Executor,
+    LocalExecutor,
+    executor_for,
+    make_executor,
+)
 from jawlab.experiments.oat import OATResult, oat, peaks_long, table4_from_peaks, table4_from_raw
 from jawlab.experiments.optimize import (
     max_forces,
@@ -33,7 +39,7 @@ from jawlab.experiments.validation import agreement_summary, kernel_agreement
 __all__ = [
     "OAT_PARAMETERS", "P_ENTER", "P_REMOVE", "agreement_summary", "CaseResults",
     "contributions", "DaskExecutor", "displacement_summary", "DisplacementSummary",
-    "equilibria_table", "kernel_agreement", "LocalExecutor", "make_executor", "max_forces",
+    "equilibria_table", "Executor", "executor_for", "kernel_agreement", "LocalExecutor", "make_executor", "max_forces",
     "max_forces_teeth", "muscle_pulls", "oat", "oat_design", "OATResult", "occlusal_recruitment",
     "ParameterSet", "peaks_long", "recruit", "recruitment_oat", "recruitment_oat_table", "RunStats",
     "solve_cases", "stiffness_demo", "sweep", "sweep_forces", "table4_from_peaks",
