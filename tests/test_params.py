@@ -164,7 +164,8 @@ def test_one_check_each_for_sobol_n_and_the_free_components():
     for n in (0, 1, 2, 3, 4, 6, 8, 1000, 1024, -4):
         ok = is_power_of_two(n)
         assert ok == (n >= 2 and bin(n).count("1") == 1)
-        for check in (lambda: _sobol_n(str(n), "--n"), lambda: _power_of_two(n, "n_max")):
+        for check in (lambda n=n: _sobol_n(str(n), "--n"),
+                      lambda n=n: _power_of_two(n, "n_max")):
             if ok:
                 assert check() == n
             else:
