@@ -18,6 +18,7 @@ before the first function is compiled.
 from __future__ import annotations
 
 import hashlib
+import warnings
 from pathlib import Path
 
 import numba
@@ -73,12 +74,21 @@ def _stamped(base: type) -> type:
 
 
 #: numba's file-backed locators, each stamped, tried before numba's own (which still
-#: serve every other package).
-LOCATORS = tuple(_stamped(base) for base in (caching.UserProvidedCacheLocator,
-                                              caching.InTreeCacheLocator,
-                                              caching.UserWideCacheLocator))
-_chain = caching.CacheImpl._locator_classes
-if not any(getattr(c, "__name__", "").startswith("KernelStamped") for c in _chain):
-    _chain[:0] = LOCATORS
+#: serve every other package).  They reach into numba's cache machinery (its locator
+#: classes and list): should a numba release move it, the kernel still runs, warned
+#: that its cache is back to numba's per-file rule (the test of the stamp fails).
+try:
+    LOCATORS = tuple(_stamped(base) for base in (caching.UserProvidedCacheLocator,
+                                                  caching.InTreeCacheLocator,
+                                                  caching.UserWideCacheLocator))
+    _chain = caching.CacheImpl._locator_classes
+    if not any(getattr(c, "__name__", "").startswith("KernelStamped") for c in _chain):
+        _chain[:0] = LOCATORS
+except AttributeError as err:  # pragma: no cover - a numba without these names
+    LOCATORS = ()
+    warnings.warn(f"jawlab kernel: numba's cache locators not found ({err}); an edit to one "
+                  "kernel module may not recompile the others' cached code (clear "
+                  "jawlab/solvers/kernel/__pycache__ after editing)", RuntimeWarning,
+                  stacklevel=1)
 
 njit = numba.njit
