@@ -200,6 +200,8 @@ CASES = {
     "sweep-static": (["sweep", "--solver", "static", "--workers", "2", "-o", "{tmp}/sweep",
                       "--cache", "{tmp}/cache"],
                      [1.0, 3.0, "progress"]),
+    "sobol-kernel": (["sensitivity", "sobol", "--n", "4096", "--out", "{tmp}/sobol", "--cache",
+                      "{tmp}/cache"], [3.0, "progress", 12.0]),
     "notebook-one": (["notebook", "peaks", "--no-html", "-o", "{tmp}/nb"], [1.0, "kernel", 8.0]),
     "notebook-all": (["notebook", "all", "--no-html", "-o", "{tmp}/nball"], [1.0, "kernel", 20.0]),
 }
