@@ -83,7 +83,16 @@ def descendants(root: int | None = None) -> list[int]:
     return out
 
 
-def kill_descendants(root: int | None = None, *, include_root: bool = False) -> int:
+def _resource_tracker() -> int | None:
+    """The PID of this process's multiprocessing resource tracker, if it started one."""
+    module = sys.modules.get("multiprocessing.resource_tracker")
+    tracker = getattr(module, "_resource_tracker", None)
+    pid = getattr(tracker, "_pid", None)
+    return pid if isinstance(pid, int) else None
+
+
+def kill_descendants(root: int | None = None, *, include_root: bool = False,
+                     keep: frozenset[int] = frozenset()) -> int:
     """SIGKILL every process descended from ``root`` (default: this process), and the
     process group of any that leads one (a Jupyter kernel starts a session of its own,
     and its own workers stay in it).  Twice, for children started meanwhile.  Returns how
@@ -103,7 +112,7 @@ def kill_descendants(root: int | None = None, *, include_root: bool = False) -> 
                 killed += 1
             return killed
         for pid in found:
-            if pid == me:
+            if pid == me or pid in keep:
                 continue
             try:
                 if os.getpgid(pid) == pid and pid != os.getpgid(me):
@@ -145,8 +154,11 @@ def _on_signal(signum, frame) -> None:
     if _state["owned"]:
         _watchdog()
         # The children end now, not after the unwinding: a library's cleanup that waits
-        # for them (papermill asking its kernel to shut down) then returns at once.
-        kill_descendants()
+        # for them (papermill asking its kernel to shut down) then returns at once.  The
+        # resource tracker stays until the exit (killed now, the unwinding would start
+        # another and warn that it had died).
+        tracker = _resource_tracker()
+        kill_descendants(keep=frozenset() if tracker is None else frozenset({tracker}))
     raise KeyboardInterrupt
 
 

@@ -159,3 +159,17 @@ def test_a_swallowed_interrupt_still_ends_the_command_in_time():
             "    except KeyboardInterrupt:\n        pass\n")
     ending = interrupt([sys.executable, "-c", code], at=1.0, sig=signal.SIGTERM, wait=30)
     _assert_clean(ending, within=interrupts.GRACE + 1.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("at", [0.3, "kernel"])
+def test_the_book_build_on_sigterm_ends_with_its_kernels(at, tmp_path):
+    """`python -m jawlab.book build` (make book), in a copy of the book's sources."""
+    from book_copy import copy_of_the_book
+
+    root = copy_of_the_book(tmp_path / "project")
+    ending = interrupt([sys.executable, "-m", "jawlab.book", "build", "--workers", "2"], at=at,
+                       sig=signal.SIGTERM, cwd=str(root), wait=120, settle=2.0)
+    assert ending.sent and ending.returncode == 130, ending.summary()
+    assert ending.after == ["jawlab.book: interrupted"], ending.stderr
+    assert ending.seconds <= 5.0 and not ending.survivors, ending.summary()

@@ -10,4 +10,7 @@ interrupts.starting()  # meanwhile exits at once, with one line
 from jawlab.book.build import main  # noqa: E402  (after the signal handling)
 
 interrupts.running()  # from here it unwinds the build, which ends its kernels
-sys.exit(main())
+code = main()
+if interrupts.interrupted():
+    interrupts.exit_now()  # the tracker and any straggler ended, no interpreter shutdown
+sys.exit(code)
