@@ -186,6 +186,8 @@ def _rerun_into(root: Path, names: Sequence[str], values: Mapping[str, Mapping[s
             print_timing(PROVENANCE_PAGE, took, error, **timing)
             if error:
                 raise BookError(error)
+    for _, dst, _ in jobs:
+        _name_final_paths(dst, stage, outdir)
     if not html:
         return None
     work = stage / ".pages"
@@ -235,6 +237,23 @@ def _rerun_into(root: Path, names: Sequence[str], values: Mapping[str, Mapping[s
         print(f"jawlab: {warnings} warning(s) while building the pages; see "
               f"{outdir / 'jupyter-book.log'}", file=sys.stderr)
     return outdir / "html"
+
+
+def _name_final_paths(notebook: Path, stage: Path, outdir: Path) -> None:
+    """papermill records where it read and wrote the notebook: the staging folder's paths,
+    which are gone once the set is in place; name the folder they move to instead."""
+    import nbformat
+
+    nb = nbformat.read(notebook, as_version=4)
+    record = nb.metadata.get("papermill", {})
+    changed = False
+    for key in ("input_path", "output_path"):
+        value = record.get(key)
+        if isinstance(value, str) and value.startswith(str(stage)):
+            record[key] = str(outdir) + value[len(str(stage)):]
+            changed = True
+    if changed:
+        nbformat.write(nb, notebook)
 
 
 def _stage_rerun_pages(staging: Path, record: Mapping[str, Any] | None, *,
