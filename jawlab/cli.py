@@ -836,7 +836,7 @@ def build_parser() -> argparse.ArgumentParser:
     _register_global(sens_sub)
     _register_optimize(sub)
 
-    from jawlab.book.build import add_notebook_command
+    from jawlab.book.notebook_rerun import add_notebook_command
 
     add_notebook_command(sub, _solver_names())
     return parser
@@ -856,10 +856,6 @@ def _quiet_libraries() -> None:
     warnings.simplefilter("ignore")
     for name in ("distributed", "numba", "tornado", "asyncio", "papermill", "traitlets"):
         logging.getLogger(name).setLevel(logging.CRITICAL)
-
-
-def _terminate(signum, frame):
-    raise KeyboardInterrupt
 
 
 def _named_paths(args: argparse.Namespace) -> list[tuple[str, str]]:
@@ -892,9 +888,28 @@ def _os_error(exc: OSError, args: argparse.Namespace) -> tuple[int, str]:
                f"{hint.get(exc.errno, '')}")
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    import signal
+def main(argv: Sequence[str] | None = None, *, handle_signals: bool = True) -> int:
+    """The command line.  ``handle_signals``: install the Ctrl-C/SIGTERM handling of
+    :mod:`jawlab.interrupts` for the call (the console script has done it already, before
+    this module's imports) and restore the previous handlers after."""
+    from jawlab import interrupts
 
+    previous = None
+    if handle_signals:
+        previous = interrupts.install("jawlab", owned=False)
+        interrupts.running()
+    try:
+        return _main(argv, interrupts)
+    except KeyboardInterrupt:  # before the command ran (its imports, its arguments)
+        interrupts.kill_descendants()
+        interrupts.say_interrupted()
+        return 130
+    finally:
+        if previous is not None:
+            interrupts.restore(previous)
+
+
+def _main(argv: Sequence[str] | None, interrupts) -> int:
     debug = bool(os.environ.get(DEBUG_ENV))
     if not debug:
         _quiet_libraries()
@@ -903,11 +918,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, or a usage error already reported
         return int(exc.code or 0)
-    previous = None
-    try:
-        previous = signal.signal(signal.SIGTERM, _terminate)
-    except ValueError:  # not the main thread: leave SIGTERM alone
-        pass
+    interrupts.running()  # from here a signal unwinds the command (outputs unlocked)
     try:
         args.func(args)
     except (ParameterError, UsageError) as exc:
@@ -917,7 +928,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"jawlab: failed: {_one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("jawlab: interrupted", file=sys.stderr)
+        interrupts.kill_descendants()  # workers, kernels, the resource tracker
+        interrupts.say_interrupted()
         return 130
     except BrokenPipeError:  # e.g. `jawlab peaks | head`: the reader has gone
         try:
@@ -940,8 +952,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         while _CLAIMED:  # unlock the output folders (and remove any left empty)
             _CLAIMED.pop().release()
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
     return 0
 
 
