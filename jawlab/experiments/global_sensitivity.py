@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from jawlab.errors import NotSettledError
 from jawlab.experiments import progress
 from jawlab.experiments.store import (
     Field,
@@ -148,16 +149,74 @@ class PeakChunk:
     threads: int | None  # numba threads in the worker (None: all it has)
 
 
-def peak_chunk(task: PeakChunk) -> np.ndarray:
-    """Run in a worker: (rows, 3, 5) peak forces over the 256 patterns."""
+def peak_chunk(task: PeakChunk) -> dict[str, np.ndarray]:
+    """Run in a worker: ``peaks`` (rows, 3, 5) over the 256 patterns and ``outside``
+    (rows,) the validity-domain limit each row crosses
+    (:func:`jawlab.solvers.registry.kernel_peaks`: 0 inside, its peaks 0 otherwise)."""
     import numba
 
     from jawlab.model.patterns import activations
-    from jawlab.solvers.kernel import peak_forces
+    from jawlab.solvers.registry import kernel_peaks
 
     if task.threads:
         numba.set_num_threads(min(task.threads, numba.config.NUMBA_NUM_THREADS))
-    return peak_forces(task.packed, activations())
+    peaks, outside = kernel_peaks(task.packed, activations())
+    return {"peaks": peaks, "outside": outside.astype(np.float64)}
+
+
+#: Rows out of the domain re-solved with each input in turn at its best estimate, to
+#: name the inputs whose ranges take them out (bounds that work: rows x inputs sets).
+_BLAME_ROWS = 64
+
+
+def _at_best(base: JawParams, factor: Factor) -> float:
+    """A factor's sample (sampled units) at the best estimate: 0 cm, the value, x 1."""
+    value = factor.best_estimate(base)
+    return float(np.log10(value)) if factor.log10 else value
+
+
+def _blame(base: JawParams, tooth: str, X: np.ndarray, factors: Sequence[Factor],
+           bad: np.ndarray, outside: Callable[[np.ndarray], np.ndarray]) -> list[tuple[str, int]]:
+    """(input, rows) for each input that, set alone to its best estimate, brings some of
+    the ``bad`` rows (up to :data:`_BLAME_ROWS` of them) back inside; ``outside(packed)``
+    -> codes."""
+    rows = X[bad[:_BLAME_ROWS]]
+    trial = np.repeat(rows[None], len(factors), axis=0)
+    for j, f in enumerate(factors):
+        trial[j, :, j] = _at_best(base, f)
+    codes = outside(pack_samples(base, tooth, trial.reshape(-1, len(factors)), factors))
+    rescued = (codes.reshape(len(factors), len(rows)) == 0).sum(axis=1)
+    order = np.argsort(-rescued, kind="stable")
+    return [(factors[j].name, int(rescued[j])) for j in order if rescued[j]]
+
+
+def _refuse_design(base: JawParams, tooth: str, X: np.ndarray, factors: Sequence[Factor],
+                   code: np.ndarray, when: str,
+                   outside: Callable[[np.ndarray], np.ndarray]) -> NotSettledError:
+    """The one-line refusal of a design some of whose rows leave the validity domain: how
+    many, by which limits, and which inputs' ranges take them out."""
+    from jawlab.solvers.registry import limit_of_code
+
+    bad = np.flatnonzero(code)
+    limits = {}
+    for c in code[bad]:
+        name = limit_of_code(int(c))
+        limits[name] = limits.get(name, 0) + 1
+    counts = ", ".join(f"{k} {v:,}" for k, v in limits.items())
+    blamed = _blame(base, tooth, X, factors, bad, outside)
+    tried = min(len(bad), _BLAME_ROWS)
+    if blamed:
+        names = ", ".join(f"{n} ({k} of {tried})" for n, k in blamed[:6])
+        more = f" and {len(blamed) - 6} more" if len(blamed) > 6 else ""
+        why = (f"the ranges of {names}{more} take them out (that input alone at its best "
+               "estimate brings those rows back inside); narrow them with --ranges")
+    else:
+        why = ("no one input's range does it alone (the inputs' ranges together take them "
+               "out); narrow the ranges with --ranges")
+    return NotSettledError(
+        f"global sensitivity at tooth {tooth}: {len(bad):,} of {len(X):,} sample rows leave "
+        f"the validity domain {when} ({counts}; see jawlab.solvers.domain); {why}",
+        limit=next(iter(limits)))
 
 
 def evaluate(base: JawParams, tooth: str, X: np.ndarray, *, factors: Sequence[Factor] | None = None,
@@ -184,7 +243,14 @@ def evaluate(base: JawParams, tooth: str, X: np.ndarray, *, factors: Sequence[Fa
         res = solve_cases(cases, solver=solver, executor=executor, store_root=store_root,
                           kind="global-cases", desc="global sensitivity")
         return res.peaks().reshape(len(cases), len(OUTPUTS))
+    from jawlab.solvers import domain, registry
+
+    domain.check_rigid_body(base)  # no input changes the inertia
     packed = pack_samples(base, tooth, X, factors)
+    code = registry.packed_outside(packed, tooth)
+    if code.any():  # known from the parameters alone: refused before any solving
+        raise _refuse_design(base, tooth, X, factors, code, "before solving",
+                             lambda p: registry.packed_outside(p, tooth))
     # In-process by default: the kernel is already parallel over all cores.
     executor = executor or LocalExecutor(1)
     threads = 1 if getattr(executor, "workers", 1) > 1 else None
@@ -194,18 +260,26 @@ def evaluate(base: JawParams, tooth: str, X: np.ndarray, *, factors: Sequence[Fa
     springs = np.hstack([packed[:, LAYOUT[k]] for k in ("tmj.stiffness", "food.stiffness")])
     stiffest = float(springs.max(initial=0.0))
     store = _run_store(base, tooth, X, identity, store_root, chunk_rows,
-                       fields={"peaks": Field((3, 5), spring_force_bound(stiffest))},
+                       fields={"peaks": Field((3, 5), spring_force_bound(stiffest)),
+                               "outside": Field((), float(len(domain.LIMITS)))},
                        rows=[len(c) for c in chunks])
     done = store.completed()
     todo = [i for i in range(len(chunks)) if i not in done]
 
-    def on_result(k: int, peaks: np.ndarray) -> None:
-        store.save(todo[k], {"peaks": peaks})
+    def on_result(k: int, result: dict[str, np.ndarray]) -> None:
+        store.save(todo[k], result)
 
     if todo:
         executor.run(peak_chunk, [PeakChunk(chunks[i], threads) for i in todo], on_result,
                      desc="global sensitivity")
-    peaks = np.concatenate([store.load(i)["peaks"] for i in range(len(chunks))])
+    stored = [store.load(i) for i in range(len(chunks))]
+    code = np.concatenate([c["outside"] for c in stored]).astype(np.int64)
+    if code.any():  # the equilibrium limits, known only after solving
+        from jawlab.model.patterns import activations
+
+        raise _refuse_design(base, tooth, X, factors, code, "at their equilibria",
+                             lambda p: registry.kernel_peaks(p, activations())[1])
+    peaks = np.concatenate([c["peaks"] for c in stored])
     return peaks.reshape(len(packed), len(OUTPUTS))
 
 

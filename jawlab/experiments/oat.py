@@ -111,6 +111,22 @@ def table4_from_raw(out: Path | str) -> pd.DataFrame:
     return table4_from_peaks(peaks_long(design, res))
 
 
+#: Floats kept per equilibrium of a one-at-a-time run: the three spring forces and the
+#: pose (3 + 3 + 3 + 7), held twice at the peak (the results and their stacked copy).
+_FLOATS_PER_EQUILIBRIUM = 2 * 16
+
+
+def oat_size(groups: Sequence[Group], teeth: int = 1) -> tuple[int, int, int]:
+    """(parameter sets, equilibria, peak bytes) of the one-at-a-time design of ``groups``
+    at ``teeth`` teeth, known before anything runs: the best estimate and every level of
+    every group, each over the 256 patterns."""
+    from jawlab.model.patterns import activations
+
+    sets = 1 + sum(len(g.levels) for g in groups)
+    equilibria = sets * len(activations()) * teeth
+    return sets, equilibria, equilibria * 8 * _FLOATS_PER_EQUILIBRIUM
+
+
 def oat(params: JawParams, *, tooth: str = "M1", solver: str = DEFAULT_SOLVER, executor=None,
         store_root=None, parameters: str | Sequence[str] | Sequence[Group] | None = None,
         ranges=None, chunk_cases: int | None = None) -> OATResult:

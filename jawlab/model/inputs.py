@@ -211,13 +211,13 @@ def read_ranges(path: str | Path | None = None) -> dict[str, Any]:
     doc = tomllib.loads(default_ranges_text())
     if path is None:
         return doc
+    from jawlab.model.params import read_toml_file
+
     path = Path(path)
-    try:
-        user = tomllib.loads(path.read_text("utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"--ranges {path}: cannot read ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"--ranges {path}: not valid TOML ({exc})") from None
+    # The parameter file's guard: at most 1 MiB read (a device never hangs the run),
+    # UTF-8 TOML, nested no deeper than the schema (the ranges file's is as deep).
+    user = read_toml_file(path, "--ranges", "not a ranges file (see "
+                          "jawlab/data/sensitivity_ranges.toml for one)")
     sections = {k.section for k in KINDS}
     for section, entries in user.items():
         if section not in sections or not isinstance(entries, dict):

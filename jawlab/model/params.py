@@ -235,24 +235,32 @@ def _loads(text: str, what: str) -> dict[str, Any]:
     return doc
 
 
-def read_params_file(path: str | Path) -> dict[str, Any]:
-    """A parameter file's document; :class:`ParameterError` naming the file if it cannot
-    be read, is larger than :data:`MAX_PARAMS_BYTES` (read no further, so a device
-    never hangs the run), is not UTF-8 TOML, or nests deeper than the schema."""
+def read_toml_file(path: str | Path, option: str, hint: str) -> dict[str, Any]:
+    """An input file's TOML document (a parameter or a ranges file); :class:`ParameterError`
+    naming ``option`` and the file if it cannot be read, is larger than
+    :data:`MAX_PARAMS_BYTES` (read no further, so a device never hangs the run), is not
+    UTF-8 TOML, or nests deeper than the schema (:data:`MAX_PARAMS_DEPTH`); ``hint``
+    ends the size refusal (where to find a file of the kind)."""
     path = Path(path)
     try:
         with open(path, "rb") as fh:
             raw = fh.read(MAX_PARAMS_BYTES + 1)
     except OSError as exc:
-        raise ParameterError(f"--params {path}: cannot read ({exc.strerror})") from None
+        raise ParameterError(f"{option} {path}: cannot read ({exc.strerror})") from None
     if len(raw) > MAX_PARAMS_BYTES:
-        raise ParameterError(f"--params {path}: larger than {MAX_PARAMS_BYTES >> 20} MiB; "
-                             "not a parameter file (see `jawlab params` for one)")
+        raise ParameterError(f"{option} {path}: larger than {MAX_PARAMS_BYTES >> 20} MiB; "
+                             f"{hint}")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
-        raise ParameterError(f"--params {path}: not a text file (expected TOML, UTF-8)") from None
-    return _loads(text, f"--params {path}")
+        raise ParameterError(f"{option} {path}: not a text file (expected TOML, UTF-8)") from None
+    return _loads(text, f"{option} {path}")
+
+
+def read_params_file(path: str | Path) -> dict[str, Any]:
+    """A parameter file's document (:func:`read_toml_file`)."""
+    return read_toml_file(path, "--params",
+                          "not a parameter file (see `jawlab params` for one)")
 
 
 def load_params(

@@ -18,31 +18,53 @@ Before solving (the parameters alone)
     the condyles at one point, or the tooth on the axis through the condyles, the
     jaw can spin about that line held by nothing but the muscles, and the equations
     have no unique answer.  A muscle whose ends (nearly) meet has no direction.
+    Basis: geometry (a unique equilibrium needs the three springs off one line); 5 mm
+    is a tenth of the paper's smallest landmark spacing and ten times its largest
+    half-range step (Table 3: 0.5 cm), so no row of the paper's designs comes near it.
 ``MAX_REACH``
     Every landmark (condyles, bite point, centre of mass, muscle ends) within this
     distance of the point midway between the condyles.  A human mandible is about
-    ten centimetres long; a landmark a metre away describes no jaw.
+    ten centimetres long; a landmark a metre away describes no jaw.  Basis: anatomy
+    (30 cm is three mandibles; the paper's landmarks, moved over its ranges, lie within
+    about 12 cm), and it is what catches a value given in metres or millimetres.
+``MAX_STIFFNESS``
+    Each spring (TMJ, food) at most this stiff.  Basis: conditioning.  A spring's force
+    is ``K`` times a displacement computed from positions up to ``MAX_REACH`` apart, so
+    its rounding is about ``K * MAX_REACH * 2.2e-16``: 7e-5 N at 1e12 N/m, well below
+    ``MAX_RESIDUAL_FORCE``, but near it a decade or two stiffer, where MuJoCo's residual
+    (positions through its kinematic chain, a few ulps each) stops steering Newton's
+    method and the static solver fails while the kernel, which converges on its own
+    rounding, still answers (measured: food 1e13 N/m at the incisors, TMJ 1e14 N/m at
+    every tooth).  A limit the parameters decide lets every solver refuse alike, before
+    solving.  Physically 1e12 N/m is rigid: 1 nm under 1 kN, six decades above the
+    paper's stiffest food (4e6 N/m) and seven above its stiffest joint (4e5 N/m).
 
 At the returned equilibrium
 ---------------------------
 ``FINITE``
-    Every force and pose component finite.
+    Every force and pose component finite.  Basis: arithmetic (an overflow is no answer).
 ``MAX_ROTATION``
     The mandible rotated no further than this from its unloaded orientation: a
     further root of the equations is the mandible turned over, not an equilibrium
-    of the jaw (over the paper's ranges the largest rotation is about 0.3 rad).
+    of the jaw.  Basis: the largest value seen over the paper's ranges (about 0.3 rad,
+    the Sobol' designs included) with a margin of five (1.5 rad): between the two lie
+    no roots, so the cut is insensitive to where exactly it falls, and beyond about
+    pi/2 the muscles' lines of action have turned past the joint.
 ``MAX_DISPLACEMENT``
     Each condyle and the bite point no further than this from its rest position.
     Over the paper's ranges (the sensitivity analyses included) the largest
     displacement is about 2.5 cm, as soft joints let the condyles slide under full
     load; the real condyle translates about 1-2 cm in wide opening.  Beyond twice
-    that, a joint spring is asked to stand in for a dislocation.
+    that, a joint spring is asked to stand in for a dislocation.  Basis: the largest
+    value seen over the paper's ranges (2.5 cm) times two, which is also the physical
+    edge (a condyle 5 cm from its fossa has left the joint the spring models).
 ``MAX_RESIDUAL_FORCE`` / ``MAX_RESIDUAL_MOMENT``
     The net force and moment on the mandible at the returned pose, recomputed in
     plain numpy (:mod:`jawlab.solvers.balance`, not MuJoCo and not the kernel),
     below these (plus rounding: ``RESIDUAL_ROUNDING`` times the largest force
     acting).  They are ten times the dynamic solver's settling tolerance and a
-    fifth of the agreement the solvers are held to.
+    fifth of the agreement the solvers are held to.  Basis: accuracy (a pose that is
+    not an equilibrium to a hundredth of a newton reports forces no better than that).
 ``MIN_CONDITIONING``
     The tangent stiffness at the equilibrium (the derivative of the net force and
     moment with respect to the pose, written out analytically in the same numpy
@@ -51,6 +73,16 @@ At the returned equilibrium
     largest.  A (nearly) singular stiffness means the pose is not determined by
     the forces: a direction the springs do not hold, or muscles whose turning
     pull cancels the springs.  Displacements and forces there are rounding noise.
+    Basis: conditioning (float64 carries 16 digits; at 1e-10 a solve keeps about six,
+    enough for forces to 0.01 N; the paper's designs stay above about 1e-6).
+
+The global analyses' fast path (:func:`jawlab.solvers.registry.kernel_peaks`, peaks
+fused with the solve, millions of equilibria) applies the same limits through the same
+functions: the parameter checks of every sample row (:func:`parameter_violations`)
+before solving, ``FINITE``, ``MAX_ROTATION`` and ``MAX_DISPLACEMENT`` at every
+equilibrium, and all the limits (:func:`violations`) at every equilibrium a peak is
+read from, the numbers that reach the analysis (the numpy residual and conditioning
+cost ten times the solve, so they are not recomputed at every other equilibrium).
 
 What each solver supports (inside the domain)
 ---------------------------------------------
@@ -74,7 +106,7 @@ from __future__ import annotations
 
 import contextlib
 import threading
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -86,7 +118,7 @@ from jawlab.solvers.checks import MAX_ROTATION
 
 __all__ = [
     "DYNAMIC_MAX_STEPS", "DYNAMIC_MAX_STIFFNESS_RATIO", "LIMITS", "LEVER_ARM",
-    "MAX_DISPLACEMENT", "MAX_REACH", "MAX_RESIDUAL_FORCE", "MAX_RESIDUAL_MOMENT",
+    "MAX_DISPLACEMENT", "MAX_REACH", "MAX_RESIDUAL_FORCE", "MAX_STIFFNESS", "MAX_RESIDUAL_MOMENT",
     "MAX_ROTATION", "MIN_CONDITIONING", "MIN_SEPARATION", "RESIDUAL_ROUNDING",
     "check_equilibria", "check_parameters", "diagnose", "quiet_mujoco", "refuse",
 ]
@@ -95,6 +127,8 @@ __all__ = [
 MIN_SEPARATION = 0.005
 #: m; every landmark within this of the midpoint between the condyles.
 MAX_REACH = 0.3
+#: N/m; stiffest TMJ or food spring (conditioning: see the module docstring).
+MAX_STIFFNESS = 1e12
 #: m; largest displacement of a condyle or the bite point from its rest position.
 MAX_DISPLACEMENT = 0.05
 #: N and N m; largest net force and moment at a returned pose (numpy balance).
@@ -115,7 +149,7 @@ DYNAMIC_MAX_STIFFNESS_RATIO = 1e3
 DYNAMIC_MAX_STEPS = 2e5
 
 #: Every limit's name; each refusal names one of them.
-LIMITS = ("MIN_SEPARATION", "MAX_REACH", "FINITE", "MAX_ROTATION", "MAX_DISPLACEMENT",
+LIMITS = ("MIN_SEPARATION", "MAX_REACH", "MAX_STIFFNESS", "FINITE", "MAX_ROTATION", "MAX_DISPLACEMENT",
           "MAX_RESIDUAL_FORCE", "MAX_RESIDUAL_MOMENT", "MIN_CONDITIONING",
           "DYNAMIC_MAX_STIFFNESS_RATIO", "DYNAMIC_MAX_STEPS", "CONVERGENCE")
 
@@ -123,6 +157,7 @@ LIMITS = ("MIN_SEPARATION", "MAX_REACH", "FINITE", "MAX_ROTATION", "MAX_DISPLACE
 _ADVICE = {
     "MIN_SEPARATION": "move the landmarks apart",
     "MAX_REACH": "check the landmarks' units (cm) and positions",
+    "MAX_STIFFNESS": f"use stiffnesses of at most {MAX_STIFFNESS:g} N/m (already rigid)",
     "FINITE": "use smaller forces or stiffnesses",
     "MAX_ROTATION": "use stiffer joints or food, or weaker muscles",
     "MAX_DISPLACEMENT": "use stiffer joints or food, or weaker muscles",
@@ -171,38 +206,69 @@ def check_rigid_body(params: JawParams) -> None:
             f"most the sum of the other two), got {params.inertia.tolist()}")
 
 
-def check_parameters(params: JawParams, tooth: str, solver: str) -> None:
-    """Refuse a case whose parameters alone put it outside the domain (no solve)."""
-    scalars = [params.mass, params.gravity, params.tmj_stiffness, params.food_stiffness,
-               *params.inertia, *(params.max_force(m) for m in MUSCLE_NAMES)]
-    points = _landmarks(params, tooth)
-    if not (np.all(np.isfinite(scalars)) and all(np.all(np.isfinite(p)) for p in points.values())):
-        raise refuse(solver, tooth, "FINITE", "a parameter is not finite")
-    left = params.tmj_left
-    right = mirror(left)
-    if np.linalg.norm(left - right) < MIN_SEPARATION:
-        raise refuse(solver, tooth, "MIN_SEPARATION",
-                     f"the condyles are {_cm(np.linalg.norm(left - right))} apart "
-                     f"(at least {_cm(MIN_SEPARATION)})")
+def parameter_violations(points: dict[str, np.ndarray], scalars: np.ndarray,
+                         stiffness: np.ndarray, tooth: str
+                         ) -> list[tuple[str, np.ndarray, np.ndarray, Callable[[float], str]]]:
+    """The parameter checks of m cases at once, in order: (limit, crossed (m,), the measure
+    (m,), how to word a crossing of it) per check.  ``points``: every landmark of
+    :func:`_landmarks` (m, 3) each, m; ``scalars`` (m, k) every other parameter (finite
+    check); ``stiffness`` (m, 2) TMJ and food, N/m.  :func:`check_parameters` (one case,
+    every solver) and the global analyses' sample rows
+    (:func:`jawlab.solvers.registry.packed_parameter_violations`) both use it."""
+    m = len(scalars)
+    finite = np.all(np.isfinite(scalars), axis=1) & np.all(np.isfinite(stiffness), axis=1)
+    for p in points.values():
+        finite &= np.all(np.isfinite(p), axis=1)
+    out: list = [("FINITE", ~finite, finite.astype(float),
+                  lambda v: "a parameter is not finite")]
+
+    def safe(x):
+        return np.where(finite[:, None], x, 0.0) if x.ndim == 2 else np.where(finite, x, 0.0)
+
+    for j, key in enumerate(("tmj.stiffness", "food.stiffness")):
+        k = safe(stiffness[:, j])
+        out.append(("MAX_STIFFNESS", k > MAX_STIFFNESS, k,
+                    lambda v, key=key: f"{key} is {v:.3g} N/m (at most {MAX_STIFFNESS:g} "
+                    "N/m)"))
+    left = safe(points["tmj.position"])
+    right = left * np.array([-1.0, 1.0, 1.0])  # mirror
+    apart = np.linalg.norm(left - right, axis=1)
+    out.append(("MIN_SEPARATION", finite & (apart < MIN_SEPARATION), apart,
+                lambda v: f"the condyles are {_cm(v)} apart (at least {_cm(MIN_SEPARATION)})"))
     mid = 0.5 * (left + right)
     for key, point in points.items():
-        reach = float(np.linalg.norm(point - mid))
-        if reach > MAX_REACH:
-            raise refuse(solver, tooth, "MAX_REACH",
-                         f"{key} is {_cm(reach)} from the condyles (at most {_cm(MAX_REACH)})")
-    axis = (left - right) / np.linalg.norm(left - right)
-    off = params.tooth(tooth) - mid
-    off_axis = float(np.linalg.norm(off - axis * (off @ axis)))
-    if off_axis < MIN_SEPARATION:
-        raise refuse(solver, tooth, "MIN_SEPARATION",
-                     f"the bite point is {_cm(off_axis)} from the line through the condyles "
-                     f"(at least {_cm(MIN_SEPARATION)}), so nothing holds the jaw's turn "
-                     "about it")
+        reach = np.linalg.norm(safe(point) - mid, axis=1)
+        out.append(("MAX_REACH", finite & (reach > MAX_REACH), reach,
+                    lambda v, key=key: f"{key} is {_cm(v)} from the condyles (at most "
+                    f"{_cm(MAX_REACH)})"))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        axis = (left - right) / np.where(apart > 0, apart, 1.0)[:, None]
+    off = safe(points[f"teeth.{tooth}"]) - mid
+    off_axis = np.linalg.norm(off - axis * np.sum(off * axis, axis=1)[:, None], axis=1)
+    held = finite & (apart >= MIN_SEPARATION)
+    out.append(("MIN_SEPARATION", held & (off_axis < MIN_SEPARATION), off_axis,
+                lambda v: f"the bite point is {_cm(v)} from the line through the condyles "
+                f"(at least {_cm(MIN_SEPARATION)}), so nothing holds the jaw's turn about it"))
     for name in MUSCLE_NAMES:
-        length = float(np.linalg.norm(params.origin(name) - params.insertion(name)))
-        if length < MIN_SEPARATION:
-            raise refuse(solver, tooth, "MIN_SEPARATION",
-                         f"muscles.{name} is {_cm(length)} long (at least {_cm(MIN_SEPARATION)})")
+        length = np.linalg.norm(safe(points[f"muscles.{name}.origin"])
+                                - safe(points[f"muscles.{name}.insertion"]), axis=1)
+        out.append(("MIN_SEPARATION", finite & (length < MIN_SEPARATION), length,
+                    lambda v, name=name: f"muscles.{name} is {_cm(v)} long (at least "
+                    f"{_cm(MIN_SEPARATION)})"))
+    assert all(len(c) == m for _, c, _, _ in out)
+    return out
+
+
+def check_parameters(params: JawParams, tooth: str, solver: str) -> None:
+    """Refuse a case whose parameters alone put it outside the domain (no solve)."""
+    scalars = np.array([[params.mass, params.gravity, *params.inertia,
+                         *(params.max_force(m) for m in MUSCLE_NAMES)]], dtype=float)
+    stiffness = np.array([[params.tmj_stiffness, params.food_stiffness]], dtype=float)
+    points = {k: np.asarray(v, dtype=float)[None] for k, v in _landmarks(params, tooth).items()}
+    for limit, crossed, measure, words in parameter_violations(points, scalars, stiffness,
+                                                              tooth):
+        if crossed[0]:
+            raise refuse(solver, tooth, limit, words(float(measure[0])))
 
 
 # ------------------------------------------------------------- at the equilibrium

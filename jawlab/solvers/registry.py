@@ -198,6 +198,169 @@ def _solve_kernel(prepared, activation, *, threads=None, options=None):
     return result
 
 
+# ------------------------------------------------ the global analyses' fast path
+#: The limits that can take a fast-path row out, in the order they are tried; a row's
+#: code (:func:`kernel_peaks`) is 1 + its limit's index in :data:`domain.LIMITS`.
+_MIRROR = np.array([-1.0, 1.0, 1.0])
+_FORCES = ("food", "tmj_left", "tmj_right")  # jawlab.model.directions.LOCATIONS order
+
+
+def limit_code(limit: str) -> int:
+    """The code of a domain limit in :func:`kernel_peaks`' ``outside`` (0: inside)."""
+    return 1 + domain.LIMITS.index(limit)
+
+
+def limit_of_code(code: int) -> str:
+    return domain.LIMITS[int(code) - 1]
+
+
+def _field(packed: np.ndarray, key: str) -> np.ndarray:
+    return packed[:, kernel.LAYOUT[key]]
+
+
+def packed_parameter_violations(packed: np.ndarray, tooth: str):
+    """:func:`jawlab.solvers.domain.parameter_violations` of packed parameter sets (the
+    kernel's vectors, SI): the same checks, in the same order, as every solver applies to
+    one case before solving."""
+    from jawlab.model.params import MUSCLE_NAMES
+
+    packed = np.asarray(packed, dtype=float)
+    points = {"tmj.position": _field(packed, "tmj.position"),
+              f"teeth.{tooth}": _field(packed, "tooth"),
+              "mandible.centre_of_mass": _field(packed, "mandible.centre_of_mass")}
+    scalars = [_field(packed, "mandible.mass"), _field(packed, "gravity")]
+    for name in MUSCLE_NAMES:
+        points[f"muscles.{name}.origin"] = _field(packed, f"muscles.{name}.origin")
+        points[f"muscles.{name}.insertion"] = _field(packed, f"muscles.{name}.insertion")
+        scalars.append(_field(packed, f"muscles.{name}.max_force"))
+    stiffness = np.hstack([_field(packed, "tmj.stiffness"), _field(packed, "food.stiffness")])
+    return domain.parameter_violations(points, np.hstack(scalars), stiffness, tooth)
+
+
+def packed_outside(packed: np.ndarray, tooth: str) -> np.ndarray:
+    """(m,) the code of the first parameter limit each packed set crosses (0: none)."""
+    code = np.zeros(len(packed), dtype=np.int64)
+    for limit, crossed, _, _ in packed_parameter_violations(packed, tooth):
+        code = np.where((code == 0) & crossed, limit_code(limit), code)
+    return code
+
+
+def packed_geometry(packed: np.ndarray) -> dict[str, np.ndarray]:
+    """:func:`jawlab.solvers.balance.geometry` of packed parameter sets (the same arrays,
+    without building :class:`JawParams`)."""
+    from jawlab.model.params import MUSCLE_NAMES
+
+    com = _field(packed, "mandible.centre_of_mass")
+    ins, ori, fmax = [], [], []
+    for name in MUSCLE_NAMES:
+        i, o = _field(packed, f"muscles.{name}.insertion"), _field(packed, f"muscles.{name}.origin")
+        f = _field(packed, f"muscles.{name}.max_force")[:, 0]
+        ins += [i, i * _MIRROR]
+        ori += [o, o * _MIRROR]
+        fmax += [f, f]
+    tmj = _field(packed, "tmj.position")
+    points = np.stack([*ins, tmj, tmj * _MIRROR, _field(packed, "tooth")], axis=1)
+    k_tmj, k_food = _field(packed, "tmj.stiffness")[:, 0], _field(packed, "food.stiffness")[:, 0]
+    return {"c0": com, "r0": points - com[:, None], "origin": np.stack(ori, axis=1),
+            "fmax": np.stack(fmax, axis=1), "stiffness": np.stack([k_tmj, k_tmj, k_food], 1),
+            "weight": _field(packed, "mandible.mass")[:, 0] * _field(packed, "gravity")[:, 0]}
+
+
+def _peaks_of(out: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """(peaks (m, 3, 5) N, the activation row of each (m, 3, 5)) of solved sets, in the
+    kernel's order (locations x directions), the same numbers its fused peaks give."""
+    from jawlab.model.directions import DIRECTIONS, directional
+
+    comp = np.stack([np.stack([directional(out[f], d) for d in DIRECTIONS], axis=-1)
+                     for f in _FORCES], axis=-2)  # (m, n, 3, 5)
+    return comp.max(axis=1), comp.argmax(axis=1)
+
+
+def _outside_after(packed: np.ndarray, activation: np.ndarray, out: dict[str, np.ndarray],
+                   solved: np.ndarray) -> np.ndarray:
+    """(m,) the code of the first equilibrium limit each solved set crosses (0: none):
+    FINITE, MAX_ROTATION and MAX_DISPLACEMENT at every equilibrium (a zero-rest-length
+    spring's displacement is its force over its stiffness), then every limit of
+    :func:`jawlab.solvers.domain.violations` at the equilibria the peaks are read from."""
+    m = len(packed)
+    code = np.where(solved, 0, limit_code("CONVERGENCE")).astype(np.int64)
+    finite = np.all(np.isfinite(np.concatenate([out[k] for k in (*_FORCES, "translation",
+                                                                 "rotation")], axis=2)),
+                    axis=(1, 2))
+    code = np.where((code == 0) & ~finite, limit_code("FINITE"), code)
+    with np.errstate(invalid="ignore"):
+        angle = np.linalg.norm(out["rotation"], axis=2).max(axis=1)
+        k = {"food": _field(packed, "food.stiffness"), "tmj_left": _field(packed, "tmj.stiffness"),
+             "tmj_right": _field(packed, "tmj.stiffness")}
+        moved = np.max([np.linalg.norm(out[f], axis=2).max(axis=1) / k[f][:, 0]
+                        for f in _FORCES], axis=0)
+    code = np.where((code == 0) & (angle > domain.MAX_ROTATION), limit_code("MAX_ROTATION"), code)
+    code = np.where((code == 0) & (moved > domain.MAX_DISPLACEMENT),
+                    limit_code("MAX_DISPLACEMENT"), code)
+    ok = np.flatnonzero(code == 0)
+    if not len(ok):
+        return code
+    _, rows = _peaks_of({f: out[f][ok] for f in _FORCES})
+    rows = rows.reshape(len(ok), -1)
+    geom = packed_geometry(packed[ok])
+    qpos = _kernel_poses(packed[ok], {k: out[k][ok] for k in ("translation", "rotation")})
+    for j in np.unique(rows):
+        cases = np.flatnonzero((rows == j).any(axis=1))
+        sub = {key: v[cases] for key, v in geom.items()}
+        masks = domain._masks(sub, activation[j : j + 1], qpos[cases, j : j + 1],
+                              [out[f][ok][cases, j : j + 1] for f in _FORCES],
+                              out["rotation"][ok][cases, j : j + 1])
+        for limit, (crossed, _) in masks.items():
+            hit = crossed[:, 0] & (code[ok[cases]] == 0)
+            code[ok[cases[hit]]] = limit_code(limit.split(":")[0])
+    return code
+
+
+def kernel_peaks(packed: np.ndarray, activation: np.ndarray, *, threads=None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The global analyses' fast path: the peak forces (m, 3, 5) N of packed parameter sets
+    over ``activation``, and (m,) the code of the domain limit each set crosses
+    (:func:`limit_code`; 0 inside, where its peaks are 0 and mean nothing).
+
+    The same solve, limits and second path as the registry's kernel solver: the fast
+    Newton iteration; for a set it fails, or whose equilibria leave the domain by a limit
+    another root might not (rotation, displacement), plain Newton; the checks of
+    :func:`_outside_after`.  Peaks are those :func:`jawlab.solvers.kernel.peak_forces`
+    fuses with the solve, to the bit (the same per-case code, then a maximum)."""
+    packed = np.ascontiguousarray(packed, dtype=float)
+    activation = check_activation(activation)
+    m, n = len(packed), len(activation)
+    keys = (*_FORCES, "translation", "rotation")
+    try:
+        out = _run_kernel(packed, activation, threads)
+        solved = np.ones(m, dtype=bool)
+    except NotSettledError:
+        out = {k: np.zeros((m, n, 3)) for k in keys}
+        solved = np.zeros(m, dtype=bool)
+        for s in range(m):
+            try:
+                one = _run_kernel(packed[s : s + 1], activation, threads)
+            except NotSettledError:
+                continue
+            for k in keys:
+                out[k][s] = one[k][0]
+            solved[s] = True
+    code = _outside_after(packed, activation, out, solved)
+    again = [limit_code(x) for x in ("CONVERGENCE", "MAX_ROTATION", "MAX_DISPLACEMENT")]
+    for s in np.flatnonzero(np.isin(code, again)):
+        try:
+            one = _run_kernel(packed[s : s + 1], activation, threads, reference=True)
+        except NotSettledError:
+            continue
+        if _outside_after(packed[s : s + 1], activation, one, np.ones(1, bool))[0] == 0:
+            for k in keys:
+                out[k][s] = one[k][0]
+            code[s] = 0
+    peaks, _ = _peaks_of({f: out[f] for f in _FORCES})
+    peaks[code != 0] = 0.0
+    return peaks, code
+
+
 @dataclass(frozen=True)
 class Solver:
     """One solver: its name, what it is, and how it runs."""

@@ -18,12 +18,14 @@ every tooth and over the one-at-a-time design).
 
 from jawlab.experiments.optimize.batches import (
     BITES,
+    EVALS_PER_RUN,
     JOINT_LOADS,
     LEVELS,
     muscle_pulls,
     occlusal_recruitment,
     recruitment_oat,
     recruitment_oat_table,
+    work_estimate,
 )
 from jawlab.experiments.optimize.maxima import max_forces, max_forces_teeth
 from jawlab.experiments.optimize.recruitment import CRITERIA, TARGET_TOL, reach, recruit
@@ -37,8 +39,9 @@ from jawlab.experiments.optimize.search import (
 from jawlab.model.patterns import REST  # the chapter's name for the no-muscle row
 
 __all__ = [
-    "ACTIVATION_COLUMNS", "BEST_VERTICES", "BITES", "CRITERIA", "JOINT_LOADS", "LEVELS",
+    "ACTIVATION_COLUMNS", "BEST_VERTICES", "BITES", "CRITERIA", "EVALS_PER_RUN", "JOINT_LOADS",
+    "LEVELS",
     "N_STARTS", "RANDOM_STARTS", "REST", "SEED", "TARGET_TOL", "max_forces", "max_forces_teeth",
     "muscle_pulls", "occlusal_recruitment", "reach", "recruit", "recruitment_oat",
-    "recruitment_oat_table",
+    "recruitment_oat_table", "work_estimate",
 ]

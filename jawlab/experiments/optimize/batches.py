@@ -32,6 +32,26 @@ JOINT_LOADS = (("tmj_left", "occlusion"), ("tmj_right", "occlusion"))
 BITES = {"straight": "", "free_shear": "xz"}
 
 
+#: Most equilibria one local optimisation (one SLSQP or L-BFGS-B run) evaluates: its
+#: iteration cap (200) times a solve and a sensitivity per iteration.  An upper bound:
+#: runs usually stop far sooner.
+EVALS_PER_RUN = 200 * 2
+
+
+def work_estimate(teeth: int, recruitments: int, maxforce: bool = True) -> int:
+    """Equilibria an optimiser batch evaluates at most, known before it runs: ``maxforce``
+    the graded maxima at each of ``teeth`` teeth (the 256 vertices, then every location
+    and direction from :data:`N_STARTS` starts), and ``recruitments`` least-effort
+    recruitments (the linear start, the centre, the random starts and the min-max tie,
+    each one run)."""
+    from jawlab.experiments.optimize.search import N_STARTS, RANDOM_STARTS
+    from jawlab.model.directions import DIRECTIONS, LOCATIONS
+
+    per_tooth = 256 + len(LOCATIONS) * len(DIRECTIONS) * N_STARTS * EVALS_PER_RUN
+    per_recruit = (2 + RANDOM_STARTS + 1) * EVALS_PER_RUN + 256
+    return (teeth * per_tooth if maxforce else 0) + recruitments * per_recruit
+
+
 def _shown(items: Sequence, progress: bool, desc: str, unit: str):
     """``items`` one by one, with the executors' progress bar (a terminal's stderr only)
     if ``progress``."""
