@@ -251,12 +251,17 @@ def cmd_stiffness(args: argparse.Namespace) -> None:
 
 def cmd_sensitivity_oat(args: argparse.Namespace) -> None:
     from jawlab.experiments import oat
+    from jawlab.experiments.oat import oat_size
     from jawlab.model.inputs import select_groups
     from jawlab.paper.compare import with_flags
 
     params = _params(args)
     params.tooth(args.tooth)
     groups = select_groups(args.parameters, _ranges(args))  # ParameterError names the input
+    sets, equilibria, memory = oat_size(groups)
+    _check_size("--parameters/--ranges", sets, 0, 1, args.allow_large,
+                equilibria=equilibria, memory=memory, what="parameter sets x 256 patterns",
+                cap=MAX_EQUILIBRIA if args.solver == "kernel" else MAX_EQUILIBRIA_ONE_BY_ONE)
     out = _out_dir(args.out)
     result = oat(params, tooth=args.tooth, solver=args.solver, executor=_executor(args),
                  store_root=args.cache, parameters=groups)
@@ -289,10 +294,18 @@ def _sobol_n(text: str, option: str) -> int | str:
 #: hour of the compiled kernel on a few cores (the book's largest, Sobol' N = 8192 at
 #: the eight teeth, is about half of it).
 MAX_EQUILIBRIA = 1 << 30
+#: The same cap for work solved one equilibrium (or one parameter set) at a time - the
+#: MuJoCo solvers, the optimisers' searches - about an hour at a few thousand a second.
+MAX_EQUILIBRIA_ONE_BY_ONE = 1 << 24
 #: Bytes per sample row at the peak of a global analysis: the row (inputs), its
 #: packed parameter vector, its 15 outputs, and the sampler's copies (about three).
 _ROW_BYTES_PER_INPUT = 3 * 8
 _ROW_BYTES_FIXED = 8 * (41 + 2 * 15)
+
+
+_ALLOW_LARGE = (f"run more than the cap of equilibria ({MAX_EQUILIBRIA:.3g} on the kernel, "
+                f"{MAX_EQUILIBRIA_ONE_BY_ONE:.3g} one by one; refused otherwise, before it "
+                "starts; work that cannot fit in memory is refused regardless)")
 
 
 def _available_memory() -> int | None:
@@ -318,23 +331,28 @@ def _bytes(n: float) -> str:
     return f"{n:.3g} PiB"  # pragma: no cover
 
 
-def _check_size(option: str, rows: int, inputs: int, teeth: int, allow_large: bool) -> None:
+def _check_size(option: str, rows: int, inputs: int, teeth: int, allow_large: bool, *,
+                equilibria: int | None = None, memory: int | None = None,
+                cap: int = MAX_EQUILIBRIA, what: str = "sample rows x 256 patterns") -> None:
     """Refuse, before anything runs, an analysis of ``rows`` sample rows per tooth that
-    would not fit this machine's memory, or that solves more than
-    :data:`MAX_EQUILIBRIA` without ``--allow-large``."""
+    would not fit this machine's memory, or that solves more than ``cap`` equilibria
+    (:data:`MAX_EQUILIBRIA`) without ``--allow-large``; ``equilibria``/``memory``: the
+    estimates of other analyses (one-at-a-time, optimisers) where not those of rows."""
     from jawlab.model.patterns import activations
 
-    equilibria = rows * len(activations()) * teeth
-    memory = rows * (_ROW_BYTES_PER_INPUT * inputs + _ROW_BYTES_FIXED)
+    if equilibria is None:
+        equilibria = rows * len(activations()) * teeth
+    if memory is None:
+        memory = rows * (_ROW_BYTES_PER_INPUT * inputs + _ROW_BYTES_FIXED)
     available = _available_memory()
     if available is not None and memory > available:
         raise UsageError(f"{option}: needs about {_bytes(memory)} of memory for "
                          f"{rows:,} sample rows ({equilibria:.3g} equilibria), more than the "
                          f"{_bytes(available)} available "
                          "here; give a smaller value")
-    if equilibria > MAX_EQUILIBRIA and not allow_large:
-        raise UsageError(f"{option}: {equilibria:.3g} equilibria ({rows:,} sample rows x 256 "
-                         f"patterns x {teeth} teeth), more than the cap of {MAX_EQUILIBRIA:.3g}; "
+    if equilibria > cap and not allow_large:
+        raise UsageError(f"{option}: {equilibria:.3g} equilibria ({rows:,} {what} x {teeth} "
+                         f"teeth), more than the cap of {cap:.3g}; "
                          "give a smaller value, or --allow-large to run it anyway")
 
 
@@ -539,10 +557,16 @@ def cmd_optimize_recruit(args: argparse.Namespace) -> None:
 
 def cmd_optimize_bites(args: argparse.Namespace) -> None:
     from jawlab.experiments import occlusal_recruitment
+    from jawlab.experiments.optimize import BITES, CRITERIA, EVALS_PER_RUN, work_estimate
 
     params = _params(args)
     teeth = _teeth(params, args.tooth, "--tooth")
     fractions = _fractions(args.fractions)
+    runs = len(teeth) * len(fractions) * len(BITES) * len(CRITERIA)
+    _check_size(f"--fractions ({len(fractions):,} given)", runs // len(teeth), 0, len(teeth),
+                args.allow_large, memory=runs * 4096, cap=MAX_EQUILIBRIA_ONE_BY_ONE,
+                equilibria=work_estimate(len(teeth), runs),
+                what=f"recruitments of at most {EVALS_PER_RUN * 5 + 256} equilibria")
     out = _out_dir(args.out)
     table = occlusal_recruitment(params, teeth, fractions=fractions, solver=args.solver,
                                  progress=not args.quiet)
@@ -604,6 +628,7 @@ def _register_optimize(sub) -> None:
             p.add_argument("--fractions", default="0.25,0.5,0.75",
                            help="bite forces as fractions of each tooth's largest occlusal "
                            "force (default 0.25,0.5,0.75)")
+            p.add_argument("--allow-large", action="store_true", help=_ALLOW_LARGE)
         if name == "oat":
             p.add_argument("--fraction", default="0.5",
                            help="the bite's occlusal force as a fraction of the best "
@@ -771,6 +796,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "(adds the muscle-strength rows beyond the paper's table) or a "
                    "comma-separated list of row names (default paper)")
     _add_ranges_option(p)
+    p.add_argument("--allow-large", action="store_true", help=_ALLOW_LARGE)
     p.add_argument("--out", metavar="DIR", required=True,
                    help="output folder (table4.csv, peaks.csv, design.csv, raw.npz)")
     p.set_defaults(func=cmd_sensitivity_oat)
