@@ -168,8 +168,8 @@ def draw(rng: np.random.Generator, base):
         return bool(rng.random() < 0.5)
 
     for key in ("tmj.stiffness", "food.stiffness"):
-        if maybe():
-            over[key] = float(10 ** rng.uniform(1, 12))
+        if maybe():  # up to 1e16 N/m: both sides of MAX_STIFFNESS (1e12)
+            over[key] = float(10 ** rng.uniform(1, 16))
     for name in MUSCLE_NAMES:
         if maybe():
             force = 0.0 if rng.random() < 0.05 else float(10 ** rng.uniform(-1, 6))
@@ -249,6 +249,38 @@ def _report(tally, invalid, worst) -> None:
     print(f"\ninvalid parameter sets: {invalid}; largest disagreement {worst:.3g} N")
     for solver, counts in tally.items():
         print(solver, dict(sorted(counts.items())))
+
+
+@pytest.mark.parametrize("key", ["tmj.stiffness", "food.stiffness"])
+@pytest.mark.parametrize("decade", [12, 13, 14, 15, 16])
+def test_static_and_kernel_agree_at_every_stiff_decade(params, key, decade):
+    """Every decade from 1e12 to 1e16 N/m at every tooth: static and kernel both solve a
+    case or both refuse it (before: TMJ 1e14-1e15 and food 1e13-1e15 were solved by the
+    kernel and refused by static); beyond MAX_STIFFNESS both refuse naming it."""
+    stiff = params.replace(**{key: 10.0 ** decade})
+    for tooth in params.teeth:
+        outcome = {}
+        for solver in ("static", "kernel"):
+            try:
+                solve_cases_now([(stiff, tooth)], ROWS, solver=solver)
+                outcome[solver] = "solved"
+            except NotSettledError as exc:
+                outcome[solver] = limit_of(exc)
+        assert (outcome["static"] == "solved") == (outcome["kernel"] == "solved"), \
+            (key, decade, tooth, outcome)
+        if 10.0 ** decade > domain.MAX_STIFFNESS:
+            assert outcome == {"static": "MAX_STIFFNESS", "kernel": "MAX_STIFFNESS"}
+
+
+def test_fuzz_covers_the_stiff_decades(params):
+    """The fuzz draws reach every decade up to 1e16 N/m, beyond MAX_STIFFNESS."""
+    rng = np.random.default_rng(20040)
+    seen = set()
+    for _ in range(200):
+        p, _ = draw(rng, params)
+        if p is not None:
+            seen |= {int(np.log10(p.tmj_stiffness)), int(np.log10(p.food_stiffness))}
+    assert {12, 13, 14, 15} <= seen, sorted(seen)
 
 
 def test_fuzz_small(params):
