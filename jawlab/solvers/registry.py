@@ -268,12 +268,25 @@ def packed_geometry(packed: np.ndarray) -> dict[str, np.ndarray]:
 
 def _peaks_of(out: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """(peaks (m, 3, 5) N, the activation row of each (m, 3, 5)) of solved sets, in the
-    kernel's order (locations x directions), the same numbers its fused peaks give."""
-    from jawlab.model.directions import DIRECTIONS, directional
+    kernel's order (locations x directions), the same numbers its fused peaks give (a
+    maximum of ``sign * component``; for a negative sign, minus the minimum, exactly)."""
+    from jawlab.model.directions import DIRECTIONS
 
-    comp = np.stack([np.stack([directional(out[f], d) for d in DIRECTIONS], axis=-1)
-                     for f in _FORCES], axis=-2)  # (m, n, 3, 5)
-    return comp.max(axis=1), comp.argmax(axis=1)
+    m = len(out[_FORCES[0]])
+    peaks = np.empty((m, len(_FORCES), len(DIRECTIONS)))
+    rows = np.empty((m, len(_FORCES), len(DIRECTIONS)), dtype=np.int64)
+    for a, f in enumerate(_FORCES):
+        for d, (axis, sign) in enumerate(DIRECTIONS.values()):
+            comp = out[f][:, :, axis]
+            if sign > 0:
+                peaks[:, a, d], rows[:, a, d] = comp.max(axis=1), comp.argmax(axis=1)
+            else:
+                peaks[:, a, d], rows[:, a, d] = -comp.min(axis=1), comp.argmin(axis=1)
+    return peaks, rows
+
+
+def _norm(v: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.einsum("...i,...i->...", v, v))
 
 
 def _outside_after(packed: np.ndarray, activation: np.ndarray, out: dict[str, np.ndarray],
@@ -284,15 +297,15 @@ def _outside_after(packed: np.ndarray, activation: np.ndarray, out: dict[str, np
     :func:`jawlab.solvers.domain.violations` at the equilibria the peaks are read from."""
     m = len(packed)
     code = np.where(solved, 0, limit_code("CONVERGENCE")).astype(np.int64)
-    finite = np.all(np.isfinite(np.concatenate([out[k] for k in (*_FORCES, "translation",
-                                                                 "rotation")], axis=2)),
-                    axis=(1, 2))
+    finite = np.ones(m, dtype=bool)
+    for k in (*_FORCES, "translation", "rotation"):
+        finite &= np.isfinite(out[k]).all(axis=(1, 2))
     code = np.where((code == 0) & ~finite, limit_code("FINITE"), code)
     with np.errstate(invalid="ignore"):
-        angle = np.linalg.norm(out["rotation"], axis=2).max(axis=1)
+        angle = _norm(out["rotation"]).max(axis=1)
         k = {"food": _field(packed, "food.stiffness"), "tmj_left": _field(packed, "tmj.stiffness"),
              "tmj_right": _field(packed, "tmj.stiffness")}
-        moved = np.max([np.linalg.norm(out[f], axis=2).max(axis=1) / k[f][:, 0]
+        moved = np.max([_norm(out[f]).max(axis=1) / k[f][:, 0]
                         for f in _FORCES], axis=0)
     code = np.where((code == 0) & (angle > domain.MAX_ROTATION), limit_code("MAX_ROTATION"), code)
     code = np.where((code == 0) & (moved > domain.MAX_DISPLACEMENT),
@@ -300,19 +313,24 @@ def _outside_after(packed: np.ndarray, activation: np.ndarray, out: dict[str, np
     ok = np.flatnonzero(code == 0)
     if not len(ok):
         return code
-    _, rows = _peaks_of({f: out[f][ok] for f in _FORCES})
-    rows = rows.reshape(len(ok), -1)
-    geom = packed_geometry(packed[ok])
-    qpos = _kernel_poses(packed[ok], {k: out[k][ok] for k in ("translation", "rotation")})
-    for j in np.unique(rows):
-        cases = np.flatnonzero((rows == j).any(axis=1))
-        sub = {key: v[cases] for key, v in geom.items()}
-        masks = domain._masks(sub, activation[j : j + 1], qpos[cases, j : j + 1],
-                              [out[f][ok][cases, j : j + 1] for f in _FORCES],
-                              out["rotation"][ok][cases, j : j + 1])
-        for limit, (crossed, _) in masks.items():
-            hit = crossed[:, 0] & (code[ok[cases]] == 0)
-            code[ok[cases[hit]]] = limit_code(limit.split(":")[0])
+    kept = out if len(ok) == m else {k: v[ok] for k, v in out.items()}
+    _, rows = _peaks_of(kept)
+    # Each (set, peak row) pair once, checked as its own case of one row: the activation
+    # enters the balance only as activation x max force, so it is folded into the max
+    # forces (exactly: a * F = 1 * (F * a)) and all the pairs go in one call.
+    pairs = np.unique(np.column_stack([np.repeat(np.arange(len(ok)), rows[0].size),
+                                       rows.reshape(-1)]), axis=0)
+    i, j = pairs[:, 0], pairs[:, 1]
+    geom = {k: v[i] for k, v in packed_geometry(packed[ok]).items()}
+    geom["fmax"] = geom["fmax"] * activation[j]
+    qpos = _kernel_poses(packed[ok][i], {k: kept[k][i, j][:, None]
+                                         for k in ("translation", "rotation")})
+    masks = domain._masks(geom, np.ones((1, activation.shape[1])), qpos,
+                          [kept[f][i, j][:, None] for f in _FORCES], kept["rotation"][i, j][:, None])
+    for limit, (crossed, _) in masks.items():
+        hit = np.zeros(len(ok), dtype=bool)
+        hit[i[crossed[:, 0]]] = True
+        code[ok] = np.where((code[ok] == 0) & hit, limit_code(limit.split(":")[0]), code[ok])
     return code
 
 
