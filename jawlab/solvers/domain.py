@@ -18,15 +18,18 @@ Before solving (the parameters alone)
     the condyles at one point, or the tooth on the axis through the condyles, the
     jaw can spin about that line held by nothing but the muscles, and the equations
     have no unique answer.  A muscle whose ends (nearly) meet has no direction.
-    Basis: geometry (a unique equilibrium needs the three springs off one line); 5 mm
-    is a tenth of the paper's smallest landmark spacing and ten times its largest
-    half-range step (Table 3: 0.5 cm), so no row of the paper's designs comes near it.
+    Basis: geometry (a unique equilibrium needs the three springs off one line, a
+    muscle a length).  Over the paper's ranges (every row of the Sobol' design at
+    N = 1024, all 33 inputs, every tooth) the closest approach is the lateral
+    pterygoid's 1.7 cm length; the bite point stays at least 3.7 cm off the condylar
+    axis and the condyles 8.6 cm apart.  5 mm is a third of the smallest, so the paper's
+    designs never touch it, and a geometry below it is a typo or a degenerate jaw.
 ``MAX_REACH``
     Every landmark (condyles, bite point, centre of mass, muscle ends) within this
     distance of the point midway between the condyles.  A human mandible is about
     ten centimetres long; a landmark a metre away describes no jaw.  Basis: anatomy
-    (30 cm is three mandibles; the paper's landmarks, moved over its ranges, lie within
-    about 12 cm), and it is what catches a value given in metres or millimetres.
+    (30 cm is three mandibles; over the paper's ranges, as above, the farthest landmark
+    is 12.6 cm from the condyles), and it catches a landmark given in millimetres.
 ``MAX_STIFFNESS``
     Each spring (TMJ, food) at most this stiff.  Basis: conditioning.  A spring's force
     is ``K`` times a displacement computed from positions up to ``MAX_REACH`` apart, so
@@ -46,18 +49,20 @@ At the returned equilibrium
 ``MAX_ROTATION``
     The mandible rotated no further than this from its unloaded orientation: a
     further root of the equations is the mandible turned over, not an equilibrium
-    of the jaw.  Basis: the largest value seen over the paper's ranges (about 0.3 rad,
-    the Sobol' designs included) with a margin of five (1.5 rad): between the two lie
-    no roots, so the cut is insensitive to where exactly it falls, and beyond about
-    pi/2 the muscles' lines of action have turned past the joint.
+    of the jaw.  Basis: the largest value seen over the paper's ranges, doubled: 0.50 rad
+    (measured at every equilibrium of the paper's Sobol' design at N = 64, 1,984 rows,
+    at I1, M1 and M3; "the measurement" below), so designs somewhat wider than the paper's still pass, while a
+    turned-over root (near pi) is far beyond; the limit itself is
+    :data:`jawlab.solvers.checks.MAX_ROTATION` (1 rad), which the kernel also applies.
 ``MAX_DISPLACEMENT``
     Each condyle and the bite point no further than this from its rest position.
     Over the paper's ranges (the sensitivity analyses included) the largest
-    displacement is about 2.5 cm, as soft joints let the condyles slide under full
-    load; the real condyle translates about 1-2 cm in wide opening.  Beyond twice
-    that, a joint spring is asked to stand in for a dislocation.  Basis: the largest
-    value seen over the paper's ranges (2.5 cm) times two, which is also the physical
-    edge (a condyle 5 cm from its fossa has left the joint the spring models).
+    displacement is about 2.5 cm (2.1 cm in the measurement above), as soft joints let
+    the condyles slide under full load; the real condyle translates about 1-2 cm in
+    wide opening.  Beyond twice that, a joint spring is asked to stand in for a
+    dislocation.  Basis: the largest value seen over the paper's ranges (2.5 cm) times
+    two, which is also the physical edge (a condyle 5 cm from its fossa has left the
+    joint the spring models).
 ``MAX_RESIDUAL_FORCE`` / ``MAX_RESIDUAL_MOMENT``
     The net force and moment on the mandible at the returned pose, recomputed in
     plain numpy (:mod:`jawlab.solvers.balance`, not MuJoCo and not the kernel),
@@ -74,7 +79,8 @@ At the returned equilibrium
     the forces: a direction the springs do not hold, or muscles whose turning
     pull cancels the springs.  Displacements and forces there are rounding noise.
     Basis: conditioning (float64 carries 16 digits; at 1e-10 a solve keeps about six,
-    enough for forces to 0.01 N; the paper's designs stay above about 1e-6).
+    enough for forces to 0.01 N; the measurement above finds no equilibrium of the
+    paper's designs below 3e-3, seven decades clear).
 
 The global analyses' fast path (:func:`jawlab.solvers.registry.kernel_peaks`, peaks
 fused with the solve, millions of equilibria) applies the same limits through the same
@@ -231,7 +237,7 @@ def parameter_violations(points: dict[str, np.ndarray], scalars: np.ndarray,
                     lambda v, key=key: f"{key} is {v:.3g} N/m (at most {MAX_STIFFNESS:g} "
                     "N/m)"))
     left = safe(points["tmj.position"])
-    right = left * np.array([-1.0, 1.0, 1.0])  # mirror
+    right = mirror(left)
     apart = np.linalg.norm(left - right, axis=1)
     out.append(("MIN_SEPARATION", finite & (apart < MIN_SEPARATION), apart,
                 lambda v: f"the condyles are {_cm(v)} apart (at least {_cm(MIN_SEPARATION)})"))
