@@ -89,6 +89,28 @@ def test_the_refused_rows_are_the_rows_every_solver_refuses(tmp_path):
         assert refused == (registry.limit_of_code(code[i]) if code[i] else None), i
 
 
+#: The temporalis origin moved up to 40 cm forwards: beyond MAX_REACH (a Morris grid hits
+#: it; its levels never bring the lateral pterygoid's ends together).
+TEMPORALIS_40CM = """
+[landmarks.temporalis_origin]
+half_range = [1.0, 2.0, 40.0]
+"""
+
+
+@pytest.mark.parametrize("method,n,text,limit", [
+    ("sobol", 256, PTERYGOID_3CM, "MIN_SEPARATION"), ("morris", 20, TEMPORALIS_40CM, "MAX_REACH")])
+def test_every_solver_and_method_refuses_the_design_before_solving(tmp_path, monkeypatch,
+                                                                   method, n, text, limit):
+    """The check is the analysis's, not the kernel's: with --solver static too (Morris and
+    Sobol'), the rows are refused before a single case is solved."""
+    _no_solving(monkeypatch)
+    with pytest.raises(NotSettledError, match="sample rows leave the validity domain before "
+                       "solving") as info:
+        gsa.run(method, default_params(), n=n, seed=20040101, solver="static",
+                ranges=read_ranges(_write(tmp_path, text)), store_root=tmp_path / "store")
+    assert limit in str(info.value)
+
+
 def _write(tmp_path, text: str):
     path = tmp_path / "r.toml"
     path.write_text(text)

@@ -231,11 +231,19 @@ def evaluate(base: JawParams, tooth: str, X: np.ndarray, *, factors: Sequence[Fa
     case runner (cross-checks; far slower).
     """
     from jawlab.experiments.execute import LocalExecutor
+    from jawlab.solvers import domain, registry
     from jawlab.solvers.registry import get_solver
 
     base.tooth(tooth)
     factors = factors_for() if factors is None else list(factors)
     get_solver(solver)
+    X = _check_rows(X, factors)
+    domain.check_rigid_body(base)  # no input changes the inertia
+    packed = pack_samples(base, tooth, X, factors)
+    code = registry.packed_outside(packed, tooth)
+    if code.any():  # known from the parameters alone: refused before any solving
+        raise _refuse_design(base, tooth, X, factors, code, "before solving",
+                             lambda p: registry.packed_outside(p, tooth))
     if solver != "kernel":
         from jawlab.experiments.cases import solve_cases
 
@@ -243,14 +251,6 @@ def evaluate(base: JawParams, tooth: str, X: np.ndarray, *, factors: Sequence[Fa
         res = solve_cases(cases, solver=solver, executor=executor, store_root=store_root,
                           kind="global-cases", desc="global sensitivity")
         return res.peaks().reshape(len(cases), len(OUTPUTS))
-    from jawlab.solvers import domain, registry
-
-    domain.check_rigid_body(base)  # no input changes the inertia
-    packed = pack_samples(base, tooth, X, factors)
-    code = registry.packed_outside(packed, tooth)
-    if code.any():  # known from the parameters alone: refused before any solving
-        raise _refuse_design(base, tooth, X, factors, code, "before solving",
-                             lambda p: registry.packed_outside(p, tooth))
     # In-process by default: the kernel is already parallel over all cores.
     executor = executor or LocalExecutor(1)
     threads = 1 if getattr(executor, "workers", 1) > 1 else None
