@@ -223,9 +223,15 @@ def test_build_and_reruns_point_every_kernel_at_one_store(tmp_path, monkeypatch)
     $JAWLAB_CACHE is set (no kernel is started here)."""
     calls = []
     last = []  # the provenance page: executed alone, after the others, told the facts
+    def execute_all(jobs, workers, **kw):  # writes what a run writes: the rerun commits it
+        calls.append((jobs, kw))
+        for _, dst, _ in jobs:
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            nbformat.write(nbformat.v4.new_notebook(), dst)
+        return {}
+
     for module in (book, nbrerun):  # the build and the rerun
-        monkeypatch.setattr(module, "execute_all",
-                            lambda jobs, workers, **kw: calls.append((jobs, kw)) or {})
+        monkeypatch.setattr(module, "execute_all", execute_all)
         monkeypatch.setattr(module, "execute_notebook",
                             lambda src, dst, params, env: last.append((src, env)) or (None, 0.0))
     monkeypatch.setattr(book, "jupyter_book", lambda src, out, **kw: (out / "_build" / "html", ""))

@@ -280,7 +280,7 @@ def check_values(values: Mapping[str, Any], defaults: Mapping[str, Parameter],
             raise UsageError(f"-p {shown} {value(shown)}: {low} ({value(low)}) must be at most "
                              f"{high} ({value(high)})")
     params = load_params(value("params_file"), value("overrides"))  # ParameterError -> exit 2
-    params.tooth(value("tooth"))
+    params.bite_point(value("tooth"))  # an unknown tooth: exit 2 before any kernel starts
     if value("solver") not in solvers:
         raise UsageError(f"-p solver: {value('solver')!r} is not one of {', '.join(solvers)}")
     workers = value("workers")

@@ -304,8 +304,10 @@ def add_notebook_command(sub: argparse._SubParsersAction, solvers: Sequence[str]
                    help="TOML parameter file, sets params_file (default: none)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="one model parameter override, appended to overrides (repeatable)")
-    p.add_argument("-o", "--output", default="out", metavar="OUTDIR",
+    p.add_argument("-o", "--out", dest="out", default="out", metavar="OUTDIR",
                    help="output folder (default: out)")
+    # The old spelling, still accepted (the other commands' folders are --out too).
+    p.add_argument("--output", dest="out", help=argparse.SUPPRESS)
     p.add_argument("--no-html", action="store_true", help="only execute, skip the HTML pages")
     p.add_argument("--baseline", metavar="DIR",
                    help="where to read the paper's parameters' values shown beside this "
@@ -342,7 +344,7 @@ def cmd_notebook(args: argparse.Namespace) -> None:
     baseline = None if args.baseline is None else headline.baseline_tables(args.baseline)
     record = edition.inputs_record(
         per_notebook, {n: {k: p.default for k, p in declared[n].items()} for n in names})
-    outdir = check_out_dir(args.output, "-o")
+    outdir = check_out_dir(args.out, "-o")
     out = OutputSet(outdir, "-o").claim()  # a second run into it refuses, naming this PID
     label = "; ".join(
         ", ".join(map(str, v)) if isinstance(v, list) else f"{k}={v}" for k, v in values.items()
@@ -376,5 +378,5 @@ def _command(args: argparse.Namespace) -> str:
         words += ["-p", key, value]
     if args.baseline:
         words += ["--baseline", args.baseline]
-    return shlex.join([*words, "-o", args.output])
+    return shlex.join([*words, "-o", args.out])
 
