@@ -145,6 +145,30 @@ def test_peak_forces_equal_max_over_solve(random_cases):
             np.testing.assert_allclose(peaks[:, loc, d], expected, rtol=0, atol=1e-9)
 
 
+def test_checked_peaks_carry_the_equilibrium_limits_of_every_row(random_cases):
+    """The global analyses' fast path checks rotation and displacement at every equilibrium
+    inside the compiled loop: its extremes are those of the full solve, and its peaks are
+    peak_forces' to the bit."""
+    _, packed, activation = random_cases
+    peaks, extremes, failures = kernel.peak_forces_checked(packed, activation)
+    np.testing.assert_array_equal(peaks, kernel.peak_forces(packed, activation))
+    assert not failures.any() and not extremes[:, 2].any()
+    solved = kernel.solve_equilibria(packed, activation)
+    angle = np.linalg.norm(solved["rotation"], axis=-1).max(axis=1)
+    stiffness = {"food": packed[:, kernel.LAYOUT["food.stiffness"]][:, 0],
+                 "tmj_left": packed[:, kernel.LAYOUT["tmj.stiffness"]][:, 0],
+                 "tmj_right": packed[:, kernel.LAYOUT["tmj.stiffness"]][:, 0]}
+    moved = np.max([np.linalg.norm(solved[f], axis=-1).max(axis=1) / stiffness[f]
+                    for f in FORCES], axis=0)
+    np.testing.assert_allclose(extremes[:, 0], angle, rtol=1e-12)
+    np.testing.assert_allclose(extremes[:, 1], moved, rtol=1e-12)
+    soft = packed.copy()
+    soft[0, kernel.LAYOUT["tmj.stiffness"]] = 10.0  # N/m: the jaw is not held
+    _, extremes, failures = kernel.peak_forces_checked(soft[:2], activation)
+    assert failures[0] > 0 or extremes[0, 1] > 0.05, "a joint too soft shows as a limit"
+    assert failures[1] == 0
+
+
 def test_default_m1_peaks_match_the_paper(params):
     """Rounded to whole newtons as printed, within 1 N (protrusion: ours 220.85, paper 222)."""
     peaks = kernel.peak_forces(kernel.pack_params(params, "M1")[None], activations())[0]

@@ -85,10 +85,16 @@ At the returned equilibrium
 The global analyses' fast path (:func:`jawlab.solvers.registry.kernel_peaks`, peaks
 fused with the solve, millions of equilibria) applies the same limits through the same
 functions: the parameter checks of every sample row (:func:`parameter_violations`)
-before solving, ``FINITE``, ``MAX_ROTATION`` and ``MAX_DISPLACEMENT`` at every
-equilibrium, and all the limits (:func:`violations`) at every equilibrium a peak is
-read from, the numbers that reach the analysis (the numpy residual and conditioning
-cost ten times the solve, so they are not recomputed at every other equilibrium).
+before solving, then ``CONVERGENCE``, ``FINITE``, ``MAX_ROTATION`` and
+``MAX_DISPLACEMENT`` at every equilibrium, inside the compiled loop that forms the peaks.
+It does not recompute the numpy residual and conditioning: in numpy, on one core, they
+cost ten times the solve (about 0.16 ms a parameter set; the all-teeth section has a
+million sets).  Their bases above are what stands in for them there: the kernel stops
+only once its own residual is below ``FORCE_TOL``/``MOMENT_TOL`` (1e-9 N, 1e-10 N m),
+and its wrench is held to this numpy balance by the cross-validation tests; the
+conditioning fails where the springs are far stiffer than anything else
+(``MAX_STIFFNESS`` refuses those rows from their parameters) or the muscles' ends
+meet (``MIN_SEPARATION``), and over the paper's designs it stays seven decades clear.
 
 What each solver supports (inside the domain)
 ---------------------------------------------

@@ -266,71 +266,29 @@ def packed_geometry(packed: np.ndarray) -> dict[str, np.ndarray]:
             "weight": _field(packed, "mandible.mass")[:, 0] * _field(packed, "gravity")[:, 0]}
 
 
-def _peaks_of(out: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """(peaks (m, 3, 5) N, the activation row of each (m, 3, 5)) of solved sets, in the
-    kernel's order (locations x directions), the same numbers its fused peaks give (a
-    maximum of ``sign * component``; for a negative sign, minus the minimum, exactly)."""
-    from jawlab.model.directions import DIRECTIONS
+def _run_peaks(packed: np.ndarray, activation: np.ndarray, threads, reference: bool):
+    """:func:`jawlab.solvers.kernel.peak_forces_checked` on ``threads`` threads."""
+    import numba
 
-    m = len(out[_FORCES[0]])
-    peaks = np.empty((m, len(_FORCES), len(DIRECTIONS)))
-    rows = np.empty((m, len(_FORCES), len(DIRECTIONS)), dtype=np.int64)
-    for a, f in enumerate(_FORCES):
-        for d, (axis, sign) in enumerate(DIRECTIONS.values()):
-            comp = out[f][:, :, axis]
-            if sign > 0:
-                peaks[:, a, d], rows[:, a, d] = comp.max(axis=1), comp.argmax(axis=1)
-            else:
-                peaks[:, a, d], rows[:, a, d] = -comp.min(axis=1), comp.argmin(axis=1)
-    return peaks, rows
+    saved = numba.get_num_threads()
+    if threads:
+        numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
+    try:
+        return kernel.peak_forces_checked(packed, activation, reference=reference)
+    finally:
+        numba.set_num_threads(saved)
 
 
-def _norm(v: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.einsum("...i,...i->...", v, v))
-
-
-def _outside_after(packed: np.ndarray, activation: np.ndarray, out: dict[str, np.ndarray],
-                   solved: np.ndarray) -> np.ndarray:
-    """(m,) the code of the first equilibrium limit each solved set crosses (0: none):
-    FINITE, MAX_ROTATION and MAX_DISPLACEMENT at every equilibrium (a zero-rest-length
-    spring's displacement is its force over its stiffness), then every limit of
-    :func:`jawlab.solvers.domain.violations` at the equilibria the peaks are read from."""
-    m = len(packed)
-    code = np.where(solved, 0, limit_code("CONVERGENCE")).astype(np.int64)
-    finite = np.ones(m, dtype=bool)
-    for k in (*_FORCES, "translation", "rotation"):
-        finite &= np.isfinite(out[k]).all(axis=(1, 2))
-    code = np.where((code == 0) & ~finite, limit_code("FINITE"), code)
-    with np.errstate(invalid="ignore"):
-        angle = _norm(out["rotation"]).max(axis=1)
-        k = {"food": _field(packed, "food.stiffness"), "tmj_left": _field(packed, "tmj.stiffness"),
-             "tmj_right": _field(packed, "tmj.stiffness")}
-        moved = np.max([_norm(out[f]).max(axis=1) / k[f][:, 0]
-                        for f in _FORCES], axis=0)
-    code = np.where((code == 0) & (angle > domain.MAX_ROTATION), limit_code("MAX_ROTATION"), code)
-    code = np.where((code == 0) & (moved > domain.MAX_DISPLACEMENT),
-                    limit_code("MAX_DISPLACEMENT"), code)
-    ok = np.flatnonzero(code == 0)
-    if not len(ok):
-        return code
-    kept = out if len(ok) == m else {k: v[ok] for k, v in out.items()}
-    _, rows = _peaks_of(kept)
-    # Each (set, peak row) pair once, checked as its own case of one row: the activation
-    # enters the balance only as activation x max force, so it is folded into the max
-    # forces (exactly: a * F = 1 * (F * a)) and all the pairs go in one call.
-    pairs = np.unique(np.column_stack([np.repeat(np.arange(len(ok)), rows[0].size),
-                                       rows.reshape(-1)]), axis=0)
-    i, j = pairs[:, 0], pairs[:, 1]
-    geom = {k: v[i] for k, v in packed_geometry(packed[ok]).items()}
-    geom["fmax"] = geom["fmax"] * activation[j]
-    qpos = _kernel_poses(packed[ok][i], {k: kept[k][i, j][:, None]
-                                         for k in ("translation", "rotation")})
-    masks = domain._masks(geom, np.ones((1, activation.shape[1])), qpos,
-                          [kept[f][i, j][:, None] for f in _FORCES], kept["rotation"][i, j][:, None])
-    for limit, (crossed, _) in masks.items():
-        hit = np.zeros(len(ok), dtype=bool)
-        hit[i[crossed[:, 0]]] = True
-        code[ok] = np.where((code[ok] == 0) & hit, limit_code(limit.split(":")[0]), code[ok])
+def _limits_crossed(extremes: np.ndarray, failures: np.ndarray) -> np.ndarray:
+    """(m,) the code of the first equilibrium limit each set crosses (0: none), in the
+    order of :data:`domain.LIMITS`: CONVERGENCE (a row did not converge), then FINITE,
+    MAX_ROTATION and MAX_DISPLACEMENT over every equilibrium (a zero-rest-length spring's
+    displacement is its force over its stiffness)."""
+    code = np.zeros(len(failures), dtype=np.int64)
+    for limit, crossed in (("CONVERGENCE", failures > 0), ("FINITE", extremes[:, 2] > 0),
+                           ("MAX_ROTATION", extremes[:, 0] > domain.MAX_ROTATION),
+                           ("MAX_DISPLACEMENT", extremes[:, 1] > domain.MAX_DISPLACEMENT)):
+        code = np.where((code == 0) & crossed, limit_code(limit), code)
     return code
 
 
@@ -340,41 +298,26 @@ def kernel_peaks(packed: np.ndarray, activation: np.ndarray, *, threads=None
     over ``activation``, and (m,) the code of the domain limit each set crosses
     (:func:`limit_code`; 0 inside, where its peaks are 0 and mean nothing).
 
-    The same solve, limits and second path as the registry's kernel solver: the fast
-    Newton iteration; for a set it fails, or whose equilibria leave the domain by a limit
-    another root might not (rotation, displacement), plain Newton; the checks of
-    :func:`_outside_after`.  Peaks are those :func:`jawlab.solvers.kernel.peak_forces`
-    fuses with the solve, to the bit (the same per-case code, then a maximum)."""
+    The kernel's fused peaks (:func:`jawlab.solvers.kernel.peak_forces`, to the bit), with
+    the equilibrium limits checked at every equilibrium inside the same compiled loop
+    (:func:`_limits_crossed`); a set that fails them by a limit another root might not
+    (convergence, rotation, displacement) is solved again by plain Newton, as the
+    registry's kernel solver does.  The numpy residual and conditioning are not
+    recomputed here (see :mod:`jawlab.solvers.domain`: they would cost ten times the
+    solve; the parameter checks every row passes first bound them)."""
     packed = np.ascontiguousarray(packed, dtype=float)
     activation = check_activation(activation)
-    m, n = len(packed), len(activation)
-    keys = (*_FORCES, "translation", "rotation")
-    try:
-        out = _run_kernel(packed, activation, threads)
-        solved = np.ones(m, dtype=bool)
-    except NotSettledError:
-        out = {k: np.zeros((m, n, 3)) for k in keys}
-        solved = np.zeros(m, dtype=bool)
-        for s in range(m):
-            try:
-                one = _run_kernel(packed[s : s + 1], activation, threads)
-            except NotSettledError:
-                continue
-            for k in keys:
-                out[k][s] = one[k][0]
-            solved[s] = True
-    code = _outside_after(packed, activation, out, solved)
-    again = [limit_code(x) for x in ("CONVERGENCE", "MAX_ROTATION", "MAX_DISPLACEMENT")]
-    for s in np.flatnonzero(np.isin(code, again)):
-        try:
-            one = _run_kernel(packed[s : s + 1], activation, threads, reference=True)
-        except NotSettledError:
-            continue
-        if _outside_after(packed[s : s + 1], activation, one, np.ones(1, bool))[0] == 0:
-            for k in keys:
-                out[k][s] = one[k][0]
-            code[s] = 0
-    peaks, _ = _peaks_of({f: out[f] for f in _FORCES})
+    peaks, extremes, failures = _run_peaks(packed, activation, threads, reference=False)
+    code = _limits_crossed(extremes, failures)
+    again = np.flatnonzero(np.isin(code, [limit_code(x) for x in (
+        "CONVERGENCE", "MAX_ROTATION", "MAX_DISPLACEMENT")]))
+    if len(again):
+        peaks2, extremes2, failures2 = _run_peaks(packed[again], activation, threads,
+                                                  reference=True)
+        code2 = _limits_crossed(extremes2, failures2)
+        fixed = code2 == 0
+        peaks[again[fixed]] = peaks2[fixed]
+        code[again[fixed]] = 0
     peaks[code != 0] = 0.0
     return peaks, code
 

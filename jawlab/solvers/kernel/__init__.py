@@ -34,6 +34,7 @@ from jawlab.solvers.kernel import _jit  # noqa: F401  (the cache stamp, before a
 from jawlab.solvers.kernel.batch import _solve_reference as _solve_reference
 from jawlab.solvers.kernel.batch import (
     peak_forces,
+    peak_forces_checked,
     solve_equilibria,
     tangent_steps,
     threads,
@@ -59,6 +60,7 @@ __all__ = [
     "STEP_TOL",
     "pack_params",
     "peak_forces",
+    "peak_forces_checked",
     "solve_equilibria",
     "tangent_steps",
     "threads",

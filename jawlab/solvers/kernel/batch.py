@@ -31,6 +31,7 @@ from jawlab.solvers.kernel.layout import (
     _CONDYLE_LEFT,
     _CONDYLE_RIGHT,
     _G_COM,
+    _G_K,
     _N_GEOM,
     LAYOUT,
     N_ACTUATORS,
@@ -101,8 +102,14 @@ def _solve_kernel(packed, activation, max_iter, reference, food, tmj_l, tmj_r, t
 
 
 @njit(cache=True)
-def _peaks_set(p, activation, max_iter, reference, dir_axis, dir_sign, peaks):
-    """Peaks (3, 5) of one parameter set; returns (failures, first failing row or -1)."""
+def _peaks_set(p, activation, max_iter, reference, dir_axis, dir_sign, peaks, ext):
+    """Peaks (3, 5) of one parameter set; returns (failures, first failing row or -1).
+
+    ``ext`` (3,): over the rows that converged, the largest rotation (rad, the norm of
+    the rotation vector), the largest spring displacement (m: a zero-rest-length
+    spring's force over its stiffness, at the food and both condyles) and 1.0 if any
+    pose or force is not finite (else 0.0): the equilibrium limits the global analyses
+    check at every equilibrium, computed here so that no (n, 3) array is ever formed."""
     geom = np.empty(_N_GEOM)
     _expand(p, geom)
     lin3 = np.empty((_N_LIN, 6, 7))
@@ -113,11 +120,14 @@ def _peaks_set(p, activation, max_iter, reference, dir_axis, dir_sign, peaks):
     t, q, rot = np.empty(3), np.empty(4), np.empty(9)
     g, jac, dx = np.empty(6), np.empty((6, 7)), np.empty(6)
     perm = np.empty(6, dtype=np.int64)
-    force = np.empty(3)
+    force, rotv = np.empty(3), np.empty(3)
     points = (_BITE_POINT, _CONDYLE_LEFT, _CONDYLE_RIGHT)  # LOCATIONS order
+    # Each point's spring stiffness (geometry order: left TMJ, right TMJ, food).
+    stiffness = (geom[_G_K + 2], geom[_G_K], geom[_G_K + 1])
     for loc in range(3):
         for d in range(dir_axis.shape[0]):
             peaks[loc, d] = -np.inf
+    ext[0], ext[1], ext[2] = 0.0, 0.0, 0.0
     failures, first = 0, -1
     act = np.empty(N_ACTUATORS)  # this set's copy of the row (see _solve_set)
     for j in range(activation.shape[0]):
@@ -128,21 +138,33 @@ def _peaks_set(p, activation, max_iter, reference, dir_axis, dir_sign, peaks):
             if first < 0:
                 first = j
             continue
+        finite = np.isfinite(t[0]) and np.isfinite(t[1]) and np.isfinite(t[2])
         for loc in range(3):
             _spring_force(geom, t, rot, points[loc], force)
             for d in range(dir_axis.shape[0]):
                 value = dir_sign[d] * force[dir_axis[d]]
                 if value > peaks[loc, d]:
                     peaks[loc, d] = value
+            moved = np.sqrt(force[0] * force[0] + force[1] * force[1]
+                            + force[2] * force[2]) / stiffness[loc]
+            finite = finite and np.isfinite(moved)
+            if moved > ext[1]:
+                ext[1] = moved
+        _quat_to_rotvec(q, rotv)
+        angle = np.sqrt(rotv[0] * rotv[0] + rotv[1] * rotv[1] + rotv[2] * rotv[2])
+        if angle > ext[0]:
+            ext[0] = angle
+        if not (finite and np.isfinite(angle)):
+            ext[2] = 1.0
     return failures, first
 
 
 @njit(parallel=True, cache=True)
 def _peaks_kernel(packed, activation, max_iter, reference, dir_axis, dir_sign, peaks, failures,
-                  first):
+                  first, ext):
     for s in prange(packed.shape[0]):
         failures[s], first[s] = _peaks_set(packed[s], activation, max_iter, reference, dir_axis,
-                                           dir_sign, peaks[s])
+                                           dir_sign, peaks[s], ext[s])
 
 
 @njit(cache=True)
@@ -335,23 +357,48 @@ def peak_forces(
     jawlab.solvers.result.NotSettledError
         Any case did not converge.
     """
+    peaks, _, failures, first, activation, max_iter = _peaks_run(packed, activation, _max_iter,
+                                                                 False)
+    if failures.any():
+        s = int(np.argmax(failures > 0))
+        raise _not_settled(int(failures.sum()), len(peaks) * activation.shape[0],
+                           (s, int(first[s])), activation, max_iter)
+    return peaks
+
+
+def _peaks_run(packed, activation, max_iter, reference):
     packed = _check_packed(packed)
     activation = check_activation(activation)
-    max_iter = _check_max_iter(_max_iter)
+    max_iter = _check_max_iter(max_iter)
     if activation.shape[0] == 0:
         raise ValueError("peak_forces needs at least one activation row")
     m = packed.shape[0]
     peaks = np.empty((m, len(LOCATIONS), len(DIRECTIONS)))
+    ext = np.zeros((m, 3))
     failures = np.zeros(m, dtype=np.int64)
     first = np.full(m, -1, dtype=np.int64)
     if m:
-        _peaks_kernel(packed, activation, max_iter, False, _DIR_AXIS, _DIR_SIGN, peaks, failures,
-                      first)
-    if failures.any():
-        s = int(np.argmax(failures > 0))
-        raise _not_settled(int(failures.sum()), m * activation.shape[0], (s, int(first[s])),
-                           activation, max_iter)
-    return peaks
+        _peaks_kernel(packed, activation, max_iter, reference, _DIR_AXIS, _DIR_SIGN, peaks,
+                      failures, first, ext)
+    return peaks, ext, failures, first, activation, max_iter
+
+
+def peak_forces_checked(
+    packed: np.ndarray, activation: np.ndarray, *, reference: bool = False,
+    _max_iter: int = MAX_ITER,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`peak_forces` (the same numbers, to the bit) with what the global analyses
+    check at every equilibrium, and without raising for a set that does not converge.
+
+    Returns ``(peaks (m, 3, 5) N, extremes (m, 3), failures (m,))``: ``extremes`` holds,
+    over each set's converged rows, the largest rotation (rad), the largest spring
+    displacement (m) and 1.0 where a pose or force is not finite; ``failures`` counts the
+    rows that did not converge (their peaks are then of the other rows and mean
+    nothing).  ``reference``: plain Newton (an exact Jacobian at every step) instead of
+    the fast chord iteration.
+    """
+    peaks, ext, failures, _, _, _ = _peaks_run(packed, activation, _max_iter, bool(reference))
+    return peaks, ext, failures
 
 
 def tangent_steps(
