@@ -127,6 +127,8 @@ def test_every_option_says_what_it_does_and_its_default():
                 continue
             if isinstance(action, (argparse._HelpAction, argparse._VersionAction)):
                 continue
+            if action.help == argparse.SUPPRESS:  # an old spelling, kept and not shown
+                continue
             text = action.help or ""
             flag = isinstance(action, (argparse._StoreTrueAction, argparse._StoreFalseAction))
             positional = not action.option_strings
