@@ -547,3 +547,18 @@ def test_a_glue_from_another_page_names_its_format():
     bare = [f"{p.name}: {m.group(0)}" for p in pages
             for m in re.finditer(r"\{glue(?::\w+)?\}`[^`]*::\w+`", p.read_text("utf-8"))]
     assert not bare, bare
+
+
+def test_kernels_read_this_venvs_font_list_not_a_shared_one(monkeypatch):
+    """A font list another matplotlib wrote in ~/.cache lacks the bundled fonts: every
+    figure's mathtext then warns on stderr and the strict build fails.  The book's kernels
+    use one kept in this venv, unless the user chose one."""
+    from jawlab.book import execute_notebooks as ex
+
+    monkeypatch.setattr(os, "environ", dict(os.environ))  # this process's own is left alone
+    monkeypatch.delitem(os.environ, "MPLCONFIGDIR", raising=False)
+    ex._kernel_environment()
+    assert os.environ["MPLCONFIGDIR"] == str(Path(sys.prefix) / "var" / "matplotlib")
+    os.environ["MPLCONFIGDIR"] = "/somewhere/mine"
+    ex._kernel_environment()
+    assert os.environ["MPLCONFIGDIR"] == "/somewhere/mine"

@@ -58,6 +58,10 @@ def _kernel_environment() -> None:
         os.environ["JUPYTER_PATH"] = os.pathsep.join(p for p in (share, paths) if p)
     os.environ.setdefault("PYDEVD_DISABLE_FILE_VALIDATION", "1")  # debugpy's frozen-module note
     os.environ["MPLBACKEND"] = "module://matplotlib_inline.backend_inline"
+    # matplotlib's font list from this venv's own matplotlib, not the user's shared cache:
+    # a list written elsewhere (another matplotlib, or one caught half-installed) lacks
+    # the bundled fonts, every figure then warns on stderr and the strict build fails.
+    os.environ.setdefault("MPLCONFIGDIR", str(Path(sys.prefix) / "var" / "matplotlib"))
 
 
 def execute_notebook(src: Path, dst: Path, parameters: Mapping[str, Any] | None = None,
