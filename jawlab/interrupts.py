@@ -128,12 +128,20 @@ def kill_descendants(root: int | None = None, *, include_root: bool = False,
 
 
 def exit_now() -> None:
-    kill_descendants()
     say_interrupted()
     try:
         sys.stdout.flush()
     except (OSError, ValueError):
         pass
+    # Nothing more reaches stderr: the watchdog may end the command while its main thread
+    # is still unwinding, and that thread would warn about the children killed below
+    # (multiprocessing: "resource_tracker: process died unexpectedly, relaunching").
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, 2)
+    except OSError:
+        pass
+    kill_descendants()
     os._exit(EXIT_INTERRUPTED)
 
 

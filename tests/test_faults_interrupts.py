@@ -78,7 +78,7 @@ def test_local_workers_end_within_three_seconds(sig, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("at", [1.0, 3.0, "progress"])
+@pytest.mark.parametrize("at", [1.0, "progress"])  # (a fixed 3 s raced the sweep's end)
 def test_a_sweep_on_static_workers_ends_within_three_seconds(at, tmp_path):
     ending = interrupt([*JAWLAB, "sweep", "--solver", "static", "--workers", "2", "-o",
                         str(tmp_path / "sweep"), "--cache", str(tmp_path / "cache")], at=at,
