@@ -45,6 +45,9 @@ _VECTORS = {
     "tmj.position": False,
 }
 _MUSCLE_KEYS = {"max_force", "origin", "insertion"}
+#: The joint models ``tmj.model`` may name, and those declared but not yet available.
+TMJ_MODELS = ("spring", "unilateral")
+_TMJ_MODELS_LATER = ("eminence",)
 #: Largest parameter file read, bytes (the paper's is under 2 KiB; a file this large, or a
 #: device such as /dev/zero, is not a parameter set).
 MAX_PARAMS_BYTES = 1 << 20
@@ -137,6 +140,28 @@ def _vector(value: Any, key: str, positive: bool = False) -> list[float]:
     return [_number(v, f"{key}[{i}]", positive) for i, v in enumerate(value)]
 
 
+def _tmj_model(value: Any) -> str:
+    """``tmj.model``: one of :data:`TMJ_MODELS` (``"eminence"`` is declared, not yet built)."""
+    if value in _TMJ_MODELS_LATER:
+        raise ParameterError(f"tmj.model: {value!r} is not yet available "
+                             f"(choices: {', '.join(TMJ_MODELS)})")
+    if not isinstance(value, str) or value not in TMJ_MODELS:
+        raise ParameterError(f"tmj.model: expected one of {', '.join(TMJ_MODELS)}, "
+                             f"got {value!r}")
+    return value
+
+
+def _unit_vector(value: Any, key: str) -> list[float]:
+    """A direction: three finite numbers, not all zero, scaled to unit length."""
+    v = _vector(value, key)
+    norm = math.sqrt(sum(x * x for x in v))
+    if not norm > 1e-12:
+        raise ParameterError(f"{key}: must be a non-zero direction, got {value!r}")
+    if not math.isfinite(norm):
+        raise ParameterError(f"{key}: too large to normalise, got {value!r}")
+    return v if norm == 1.0 else [x / norm for x in v]
+
+
 def get_dotted(doc: Mapping[str, Any], dotted: str) -> Any:
     """The value at ``dotted`` (``"muscles.masseter.origin"``) in a parameter document;
     :class:`ParameterError` naming the first missing part otherwise."""
@@ -163,13 +188,19 @@ def validate(doc: Mapping[str, Any]) -> JawParams:
     """
     _check_keys(doc, {"gravity", "mandible", "tmj", "food", "muscles", "teeth"}, "")
     _check_keys(doc.get("mandible", {}), {"mass", "inertia", "centre_of_mass"}, "mandible")
-    _check_keys(doc.get("tmj", {}), {"position", "stiffness", "damping"}, "tmj")
+    _check_keys(doc.get("tmj", {}), {"position", "stiffness", "damping", "model", "normal"},
+                "tmj")
     _check_keys(doc.get("food", {}), {"stiffness", "damping"}, "food")
     clean: dict[str, Any] = {}
     for key, (positive,) in _SCALARS.items():
         set_dotted(clean, key, _number(get_dotted(doc, key), key, positive))
     for key, positive in _VECTORS.items():
         set_dotted(clean, key, _vector(get_dotted(doc, key), key, positive))
+
+    tmj = doc.get("tmj", {})
+    set_dotted(clean, "tmj.model", _tmj_model(tmj.get("model", "spring")))
+    set_dotted(clean, "tmj.normal", _unit_vector(tmj.get("normal", [0.0, 1.0, 0.0]),
+                                                 "tmj.normal"))
 
     muscles = get_dotted(doc, "muscles")
     _check_keys(muscles, MUSCLE_NAMES, "muscles")
@@ -285,6 +316,8 @@ def default_params() -> JawParams:
 
 
 def _toml_value(value: Any) -> str:
+    if isinstance(value, str):
+        return json.dumps(value)  # a TOML basic string
     if isinstance(value, list):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     return repr(float(value))
@@ -370,6 +403,19 @@ class JawParams:
     def tmj_damping(self) -> float:
         """N s/m."""
         return self.doc["tmj"]["damping"]
+
+    @property
+    def tmj_model(self) -> str:
+        """The joint model: ``"spring"`` (the paper's isotropic spring) or ``"unilateral"``
+        (the same spring while the condyle presses into the fossa, no force otherwise)."""
+        return self.doc["tmj"]["model"]
+
+    @property
+    def tmj_normal(self) -> np.ndarray:
+        """Unit vector, the fossa's normal of the left joint, pointing from the condyle into
+        the skull (the way a condyle pressed into its fossa moves); the right joint's is its
+        mirror image.  Default +y."""
+        return np.array(self.doc["tmj"]["normal"])
 
     @property
     def food_stiffness(self) -> float:
