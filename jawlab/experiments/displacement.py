@@ -22,6 +22,7 @@ from jawlab.model.compiled import quat_to_mat, quat_to_rotvec
 from jawlab.model.inputs import paper_groups
 from jawlab.model.params import JawParams, mirror
 from jawlab.model.patterns import N_PATTERNS, pattern_name
+from jawlab.solvers.result import EQUILIBRIUM_WORDS
 from jawlab.solvers.registry import DEFAULT_SOLVER, solve_teeth
 from jawlab.solvers.result import Equilibria
 
@@ -80,7 +81,10 @@ def equilibria_frame(params: JawParams, eq: Equilibria) -> pd.DataFrame:
         for k, axis in enumerate("xyz"):
             data[f"{name}_d{axis}_mm"] = 1e3 * d[:, k]
     data["rotation_deg"] = np.degrees(rotation_angle(eq.qpos))
-    return pd.DataFrame(data, columns=EQUILIBRIA_COLUMNS)
+    if eq.equilibrium is None:  # the paper's spring: one equilibrium every pattern
+        return pd.DataFrame(data, columns=EQUILIBRIA_COLUMNS)
+    data["equilibrium"] = [EQUILIBRIUM_WORDS[int(c)] for c in eq.equilibrium]
+    return pd.DataFrame(data, columns=[*EQUILIBRIA_COLUMNS, "equilibrium"])
 
 
 def equilibria_table(params: JawParams, tooth: str, solver: str = DEFAULT_SOLVER, *,

@@ -275,7 +275,8 @@ def active_set_equilibria(params: JawParams, tooth: str, activation: np.ndarray,
     contact set of :data:`CONTACT_SETS` the smooth equilibrium with that set held
     (Newton from the unloaded pose on this module's balance, with the free joints'
     springs removed), kept where it is consistent with the set - an engaged condyle
-    pressed into its fossa (``s . n >= 0``), a free one on the free side (``s . n <= 0``).
+    pressed into its fossa (``s . n >= 0``), a free one on the free side (``s . n <= 0``)
+    and within :data:`jawlab.solvers.checks.MAX_DISPLACEMENT` of its rest position.
     A set whose Newton does not converge, or whose root turns past
     :data:`jawlab.solvers.checks.MAX_ROTATION`, has none.
 
@@ -284,7 +285,7 @@ def active_set_equilibria(params: JawParams, tooth: str, activation: np.ndarray,
     first consistent set (-1 if none); ``qpos`` (n, 7) and ``food``, ``tmj_left``,
     ``tmj_right`` (n, 3) N of that set (NaN where there is none)."""
     from jawlab.model.compiled import quat_to_rotvec
-    from jawlab.solvers.checks import MAX_ROTATION
+    from jawlab.solvers.checks import MAX_DISPLACEMENT, MAX_ROTATION
 
     activation = np.asarray(activation, dtype=float)
     n = activation.shape[0]
@@ -299,8 +300,10 @@ def active_set_equilibria(params: JawParams, tooth: str, activation: np.ndarray,
         rot = quat_to_mat(qpos[:, 3:7])
         condyles = qpos[:, None, :3] + np.einsum("nij,sj->nsi", rot, geom["r0"][0, 8:10])
         press = np.einsum("nsi,si->ns", condyles - rest, geom["normal"][0])
+        moved = np.linalg.norm(condyles - rest, axis=2)
         want = np.array([left, right])
-        consistent[:, c] = ok & np.all(np.where(want, press >= 0.0, press <= 0.0), axis=1)
+        consistent[:, c] = ok & np.all(np.where(want, press >= 0.0, (press <= 0.0)
+                                                & (moved <= MAX_DISPLACEMENT)), axis=1)
         poses[c] = qpos
     count = consistent.sum(axis=1)
     contact = np.where(count > 0, np.argmax(consistent, axis=1), -1)

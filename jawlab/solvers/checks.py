@@ -11,6 +11,10 @@ from jawlab.model.patterns import ACTUATORS
 #: over), not the jaw's equilibrium, and is refused by every solver.  Over the paper's
 #: ranges the largest rotation is about 0.3 rad.
 MAX_ROTATION = 1.0
+#: m; largest displacement of a condyle or the bite point from its rest position
+#: (:mod:`jawlab.solvers.domain` checks it at every equilibrium; a unilateral joint's
+#: contact set whose free condyle moves further has no equilibrium in the domain).
+MAX_DISPLACEMENT = 0.05
 
 
 def check_activation(activation, nu: int = len(ACTUATORS)) -> np.ndarray:

@@ -207,6 +207,7 @@ def solve_dynamic_many(
     activation = check_activation(activation, jaws[0].model.nu)
     threads = default_threads() if threads is None else threads
     for jaw in jaws:
+        domain.check_joint_model(jaw.params, "dynamic")
         domain.check_parameters(jaw.params, jaw.tooth, "dynamic")
     with domain.quiet_mujoco() as warnings:
         models = [dynamic_model(j) for j in jaws]

@@ -27,7 +27,7 @@ from jawlab.model.patterns import activations
 from jawlab.solvers import domain, kernel
 from jawlab.solvers.checks import check_activation
 from jawlab.solvers.dynamic import DynamicOptions, solve_dynamic_many
-from jawlab.solvers.result import Equilibria
+from jawlab.solvers.result import EQ_NONE, Equilibria
 from jawlab.solvers.static import StaticOptions, _setting, solve_static_many
 
 #: The solver the book states its physics with, and every command's default.
@@ -45,6 +45,7 @@ class KernelOptions:
 
 
 def _prepare_mujoco(params: JawParams, tooth: str) -> CompiledJaw:
+    domain.check_joint_model(params, "MuJoCo (static, dynamic)")
     domain.check_rigid_body(params)
     return CompiledJaw(params, tooth)
 
@@ -142,9 +143,20 @@ def _kernel_checked(cases, packed, activation, threads, reference: bool):
         raise domain.diagnose(cases[0].params, cases[0].tooth, "kernel", activation,
                               detail) from None
     qpos = _kernel_poses(packed, out)
-    domain.check_equilibria_many([(c.params, c.tooth) for c in cases], "kernel", activation,
-                                 qpos, (out["food"], out["tmj_left"], out["tmj_right"]),
-                                 out["rotation"])
+    none = out["equilibrium"] == EQ_NONE
+    if not none.any():
+        domain.check_equilibria_many([(c.params, c.tooth) for c in cases], "kernel",
+                                     activation, qpos,
+                                     (out["food"], out["tmj_left"], out["tmj_right"]),
+                                     out["rotation"])
+        return out, qpos
+    # Patterns without an equilibrium have no pose to check: the others are checked.
+    for i, case in enumerate(cases):
+        rows = ~none[i]
+        if rows.any():
+            domain.check_equilibria(case.params, case.tooth, "kernel", activation[rows],
+                                    qpos[i][rows], tuple(out[k][i][rows] for k in _FORCES),
+                                    out["rotation"][i][rows])
     return out, qpos
 
 
@@ -194,7 +206,9 @@ def _solve_kernel(prepared, activation, *, threads=None, options=None):
         result.append(Equilibria(
             tooth=case.tooth, solver="kernel", activation=activation, food=out["food"][i],
             tmj_left=out["tmj_left"][i], tmj_right=out["tmj_right"][i], qpos=qpos,
-            translation=out["translation"][i], rotation=out["rotation"][i]))
+            translation=out["translation"][i], rotation=out["rotation"][i],
+            equilibrium=(None if case.packed[kernel.LAYOUT["tmj.model"]][0] == 0.0
+                         else out["equilibrium"][i])))
     return result
 
 
@@ -261,9 +275,12 @@ def packed_geometry(packed: np.ndarray) -> dict[str, np.ndarray]:
     tmj = _field(packed, "tmj.position")
     points = np.stack([*ins, tmj, tmj * _MIRROR, _field(packed, "tooth")], axis=1)
     k_tmj, k_food = _field(packed, "tmj.stiffness")[:, 0], _field(packed, "food.stiffness")[:, 0]
+    normal = _field(packed, "tmj.normal")
     return {"c0": com, "r0": points - com[:, None], "origin": np.stack(ori, axis=1),
             "fmax": np.stack(fmax, axis=1), "stiffness": np.stack([k_tmj, k_tmj, k_food], 1),
-            "weight": _field(packed, "mandible.mass")[:, 0] * _field(packed, "gravity")[:, 0]}
+            "weight": _field(packed, "mandible.mass")[:, 0] * _field(packed, "gravity")[:, 0],
+            "unilateral": _field(packed, "tmj.model")[:, 0],
+            "normal": np.stack([normal, normal * _MIRROR], axis=1)}
 
 
 def _run_peaks(packed: np.ndarray, activation: np.ndarray, threads, reference: bool):

@@ -9,7 +9,12 @@ import numpy as np
 from jawlab.errors import NotSettledError
 from jawlab.model.patterns import ACTUATORS
 
-__all__ = ["Equilibria", "NotSettledError"]  # the error is re-exported: solvers raise it
+__all__ = ["EQUILIBRIUM_WORDS", "Equilibria", "NotSettledError"]
+
+#: The words of :attr:`Equilibria.equilibrium`'s codes (the kernel's
+#: ``jawlab.solvers.kernel.batch.EQ_*``).
+EQUILIBRIUM_WORDS = ("ok", "none", "several")
+EQ_ONE, EQ_NONE, EQ_SEVERAL = 0, 1, 2  # the error is re-exported: solvers raise it
 
 
 @dataclass(frozen=True, eq=False)
@@ -30,6 +35,18 @@ class Equilibria:
     qpos: np.ndarray  # (n, 7) free-joint pose: centre of mass (m) and orientation quaternion
     translation: np.ndarray  # (n, 3) m, displacement of the centre of mass
     rotation: np.ndarray  # (n, 3) rad, rotation vector of the mandible
+    #: (n,) per case: 0 one equilibrium, 1 none (a unilateral joint's pattern with no
+    #: static equilibrium: its forces and pose are NaN, never a number), 2 several contact
+    #: sets each with one (the first's is given); see :data:`EQUILIBRIUM_WORDS`.  None
+    #: where the joint model always has exactly one (the paper's spring).
+    equilibrium: np.ndarray | None = None
+
+    @property
+    def has_equilibrium(self) -> np.ndarray:
+        """(n,) bool: the cases that have an equilibrium (and so forces)."""
+        if self.equilibrium is None:
+            return np.ones(len(self), dtype=bool)
+        return self.equilibrium != EQ_NONE
 
     def __len__(self) -> int:
         return self.food.shape[0]

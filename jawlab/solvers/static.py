@@ -306,6 +306,7 @@ def solve_static_many(
         return []
     activation = check_activation(activation, jaws[0].model.nu)
     for jaw in jaws:
+        domain.check_joint_model(jaw.params, "static")
         domain.check_parameters(jaw.params, jaw.tooth, "static")
     n = activation.shape[0]
     which = np.repeat(np.arange(len(jaws)), n)

@@ -24,7 +24,7 @@ from jawlab.solvers.checks import check_activation
 from jawlab.solvers.kernel._jit import njit
 from jawlab.solvers.kernel.convergence import MAX_ITER
 from jawlab.solvers.kernel.fast import _N_LIN, _linearise, _newton
-from jawlab.solvers.kernel.forces import _spring_force, _wrench
+from jawlab.solvers.kernel.forces import _contact_consistent, _spring_force, _wrench
 from jawlab.solvers.kernel.lanes import _N_LANES, _lanes_init
 from jawlab.solvers.kernel.layout import (
     _BITE_POINT,
@@ -32,11 +32,13 @@ from jawlab.solvers.kernel.layout import (
     _CONDYLE_RIGHT,
     _G_COM,
     _G_K,
+    _G_UNILATERAL,
     _N_GEOM,
     LAYOUT,
     N_ACTUATORS,
     N_PACKED,
     _expand,
+    _set_contact,
 )
 from jawlab.solvers.kernel.pose import _quat_to_mat, _quat_to_rotvec, _retract
 from jawlab.solvers.kernel.reference import _newton_reference, _solve6
@@ -57,14 +59,80 @@ def _case(geom, lin, lanes, act, max_iter, reference, t, q, rot, g, jac, perm, d
     return _newton(geom, lin, lanes, act, max_iter, t, q, rot, g, jac, perm, dx)
 
 
+#: ``equilibrium`` codes of a case: one equilibrium, none (the unilateral joint's
+#: pattern has no static equilibrium: no number is given), or several contact sets each
+#: with its own (the first in :data:`~jawlab.solvers.kernel.layout.CONTACT_SETS` order is
+#: given).
+EQ_ONE, EQ_NONE, EQ_SEVERAL = 0, 1, 2
+EQUILIBRIUM_WORDS = ("ok", "none", "several")
+
+
 @njit(cache=True)
-def _solve_set(p, activation, max_iter, reference, food, tmj_l, tmj_r, trans, rotv, status):
+def _linear_parts(geom):
+    """:func:`~jawlab.solvers.kernel.fast._linearise` of every contact set the joint
+    model has (one for the spring, four for the unilateral joint): (sets, _N_LIN, 42);
+    ``geom`` is left holding the first set (both engaged)."""
+    nsets = 4 if geom[_G_UNILATERAL] != 0.0 else 1
+    lin4 = np.empty((nsets, _N_LIN, 6, 7))
+    for c in range(nsets):
+        _set_contact(geom, c)
+        _linearise(geom, lin4[c])
+    _set_contact(geom, 0)
+    return lin4.reshape((nsets, _N_LIN, 42))
+
+
+@njit(cache=True, _nrt=False)
+def _row(geom, lin, lanes, act, max_iter, reference, t, q, rot, g, jac, perm, dx, keep):
+    """One activation row: (status, equilibrium code).  The spring: one solve, code
+    :data:`EQ_ONE`.  The unilateral joint: the active-set solve, every contact set in
+    turn, the consistent solutions counted (:func:`~.forces._contact_consistent`); the
+    first is left in ``(t, q, rot)`` and ``geom`` holds its set (for the reported
+    forces).  A set whose Newton fails, or turns past MAX_ROTATION, has no equilibrium.
+    ``keep`` (7,) is scratch.  Status: Newton's steps, or -1 (spring only) if failed."""
+    if lin.shape[0] == 1:
+        return _case(geom, lin[0], lanes, act, max_iter, reference, t, q, rot, g, jac, perm,
+                     dx), EQ_ONE
+    found, chosen, steps = 0, -1, 0
+    for c in range(lin.shape[0]):
+        _set_contact(geom, c)
+        # Plain Newton (the exact Jacobian at every step): a set with a free joint may
+        # have far roots whose basins the fast path's chord steps cross differently, and
+        # every solver (the numpy active sets, MuJoCo static) takes this path.
+        it = _newton_reference(geom, act, max_iter, t, q, rot, g, jac, dx)
+        if it < 0 or not _contact_consistent(geom, t, rot):
+            continue
+        found += 1
+        if found == 1:
+            chosen, steps = c, it
+            for i in range(3):
+                keep[i] = t[i]
+            for i in range(4):
+                keep[3 + i] = q[i]
+    if found == 0:
+        _set_contact(geom, 0)
+        for i in range(3):
+            t[i] = np.nan
+        for i in range(4):
+            q[i] = np.nan
+        _quat_to_mat(q, rot)
+        return 0, EQ_NONE
+    _set_contact(geom, chosen)
+    for i in range(3):
+        t[i] = keep[i]
+    for i in range(4):
+        q[i] = keep[3 + i]
+    _quat_to_mat(q, rot)
+    return steps, EQ_ONE if found == 1 else EQ_SEVERAL
+
+
+@njit(cache=True)
+def _solve_set(p, activation, max_iter, reference, food, tmj_l, tmj_r, trans, rotv, status,
+               eq):
     """All activation rows of one parameter set; outputs are this set's (n, 3) rows."""
     geom = np.empty(_N_GEOM)
     _expand(p, geom)
-    lin3 = np.empty((_N_LIN, 6, 7))
-    _linearise(geom, lin3)
-    lin = lin3.reshape((_N_LIN, 42))
+    lin = _linear_parts(geom)
+    keep = np.empty(7)
     lanes = np.empty(_N_LANES)
     _lanes_init(geom, lanes)
     t, q, rot = np.empty(3), np.empty(4), np.empty(9)
@@ -76,8 +144,8 @@ def _solve_set(p, activation, max_iter, reference, food, tmj_l, tmj_r, trans, ro
     for j in range(activation.shape[0]):
         for k in range(N_ACTUATORS):
             act[k] = activation[j, k]
-        status[j] = _case(geom, lin, lanes, act, max_iter, reference, t, q, rot, g, jac, perm,
-                          dx)
+        status[j], eq[j] = _row(geom, lin, lanes, act, max_iter, reference, t, q, rot, g, jac,
+                                perm, dx, keep)
         _spring_force(geom, t, rot, _BITE_POINT, out)
         for i in range(3):
             food[j, i] = out[i]
@@ -95,26 +163,27 @@ def _solve_set(p, activation, max_iter, reference, food, tmj_l, tmj_r, trans, ro
 
 @njit(parallel=True, cache=True)
 def _solve_kernel(packed, activation, max_iter, reference, food, tmj_l, tmj_r, trans, rotv,
-                  status):
+                  status, eq):
     for s in prange(packed.shape[0]):
         _solve_set(packed[s], activation, max_iter, reference, food[s], tmj_l[s], tmj_r[s], trans[s],
-                   rotv[s], status[s])
+                   rotv[s], status[s], eq[s])
 
 
 @njit(cache=True)
 def _peaks_set(p, activation, max_iter, reference, dir_axis, dir_sign, peaks, ext):
     """Peaks (3, 5) of one parameter set; returns (failures, first failing row or -1).
 
-    ``ext`` (3,): over the rows that converged, the largest rotation (rad, the norm of
+    ``ext`` (5,): over the rows that converged, the largest rotation (rad, the norm of
     the rotation vector), the largest spring displacement (m: a zero-rest-length
     spring's force over its stiffness, at the food and both condyles) and 1.0 if any
     pose or force is not finite (else 0.0): the equilibrium limits the global analyses
-    check at every equilibrium, computed here so that no (n, 3) array is ever formed."""
+    check at every equilibrium, computed here so that no (n, 3) array is ever formed;
+    then the number of rows with no equilibrium (left out of the peaks) and with several
+    (the unilateral joint's; their first contact set's forces are in the peaks)."""
     geom = np.empty(_N_GEOM)
     _expand(p, geom)
-    lin3 = np.empty((_N_LIN, 6, 7))
-    _linearise(geom, lin3)
-    lin = lin3.reshape((_N_LIN, 42))
+    lin = _linear_parts(geom)
+    keep = np.empty(7)
     lanes = np.empty(_N_LANES)
     _lanes_init(geom, lanes)
     t, q, rot = np.empty(3), np.empty(4), np.empty(9)
@@ -127,17 +196,24 @@ def _peaks_set(p, activation, max_iter, reference, dir_axis, dir_sign, peaks, ex
     for loc in range(3):
         for d in range(dir_axis.shape[0]):
             peaks[loc, d] = -np.inf
-    ext[0], ext[1], ext[2] = 0.0, 0.0, 0.0
+    ext[0], ext[1], ext[2], ext[3], ext[4] = 0.0, 0.0, 0.0, 0.0, 0.0
     failures, first = 0, -1
     act = np.empty(N_ACTUATORS)  # this set's copy of the row (see _solve_set)
     for j in range(activation.shape[0]):
         for k in range(N_ACTUATORS):
             act[k] = activation[j, k]
-        if _case(geom, lin, lanes, act, max_iter, reference, t, q, rot, g, jac, perm, dx) < 0:
+        it, code = _row(geom, lin, lanes, act, max_iter, reference, t, q, rot, g, jac, perm,
+                        dx, keep)
+        if it < 0:
             failures += 1
             if first < 0:
                 first = j
             continue
+        if code == EQ_NONE:
+            ext[3] += 1.0
+            continue
+        if code == EQ_SEVERAL:
+            ext[4] += 1.0
         finite = np.isfinite(t[0]) and np.isfinite(t[1]) and np.isfinite(t[2])
         for loc in range(3):
             _spring_force(geom, t, rot, points[loc], force)
@@ -237,6 +313,12 @@ def _check_packed(packed: np.ndarray) -> np.ndarray:
 
     positive("tmj.stiffness")
     positive("food.stiffness")
+    model = packed[:, LAYOUT["tmj.model"]][:, 0]
+    bad = (model != 0.0) & (model != 1.0)
+    if bad.any():
+        row = int(np.argmax(bad))
+        raise ValueError(f"packed parameter set {row}: tmj.model must be 0 (spring) or 1 "
+                         f"(unilateral), got {model[row]!r}")
     positive("mandible.mass", allow_zero=True)
     positive("gravity", allow_zero=True)
     for name in MUSCLE_NAMES:
@@ -314,19 +396,21 @@ def _solve(packed: np.ndarray, activation: np.ndarray, max_iter: int,
     out = {k: np.empty((m, n, 3)) for k in ("food", "tmj_left", "tmj_right", "translation",
                                              "rotation")}
     status = np.empty((m, n), dtype=np.int64)
+    eq = np.zeros((m, n), dtype=np.int64)
     if m == 1 and n:
         # One parameter set (the optimisers' calls, thousands of them): solved in this
         # thread, since waking numba's thread pool for one set costs more than the solve.
         _solve_set(packed[0], activation, max_iter, reference, out["food"][0],
                    out["tmj_left"][0], out["tmj_right"][0], out["translation"][0],
-                   out["rotation"][0], status[0])
+                   out["rotation"][0], status[0], eq[0])
     elif m and n:
         _solve_kernel(packed, activation, max_iter, reference, out["food"], out["tmj_left"],
-                      out["tmj_right"], out["translation"], out["rotation"], status)
+                      out["tmj_right"], out["translation"], out["rotation"], status, eq)
     failed = status < 0
     if failed.any():
         s, j = np.argwhere(failed)[0]
         raise _not_settled(int(failed.sum()), m * n, (int(s), int(j)), activation, max_iter)
+    out["equilibrium"] = eq
     return out
 
 
@@ -374,7 +458,7 @@ def _peaks_run(packed, activation, max_iter, reference):
         raise ValueError("peak_forces needs at least one activation row")
     m = packed.shape[0]
     peaks = np.empty((m, len(LOCATIONS), len(DIRECTIONS)))
-    ext = np.zeros((m, 3))
+    ext = np.zeros((m, 5))
     failures = np.zeros(m, dtype=np.int64)
     first = np.full(m, -1, dtype=np.int64)
     if m:

@@ -52,11 +52,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from jawlab.solvers.checks import MAX_DISPLACEMENT
 from jawlab.solvers.kernel._jit import _FAST, njit
 from jawlab.solvers.kernel.layout import (
     _G_COM,
     _G_FORCE,
     _G_K,
+    _G_NORMAL,
+    _G_ON,
     _G_ORIGIN,
     _G_R0,
     _G_WEIGHT,
@@ -71,10 +74,28 @@ from jawlab.solvers.kernel.pose import _quat_to_mat
 def _spring_law_py(geom, point, sx, sy, sz):
     """The law of the springs at the mandible's spring points (``point`` a condyle or the
     bite point): the force on the mandible (N) at stretch ``s = p - p0`` (m) and the
-    stiffness ``alpha`` (N/m) of ``A = alpha I``.  The paper's: zero rest length,
-    isotropic, ``F = -K s``.  Compiled below as :func:`_spring_law` and
-    :func:`_spring_law_fast`."""
-    stiff = geom[_G_K + point - N_ACTUATORS]
+    stiffness ``alpha`` (N/m) of ``A = alpha I``.  Compiled below as :func:`_spring_law`
+    and :func:`_spring_law_fast`.
+
+    ``tmj.model = "spring"`` (the paper's): zero rest length, isotropic, ``F = -K s``.
+
+    ``tmj.model = "unilateral"``: the same spring while the condyle is pressed into its
+    fossa and no force at all while it is pulled away.  With ``n`` the fossa's unit
+    normal pointing from the condyle into the skull (``tmj.normal``, default +y; the
+    right joint's is the mirror image), the condyle is pressed in when ``s . n >= 0``,
+    and then the force the condyle puts on the skull, ``K s`` (what jawlab reports as
+    ``tmj_*_N``), has ``K s . n >= 0``: the joint pushes the skull along ``n`` and never
+    pulls it back (with the default normal, ``tmj_*_y_N >= 0``).  Where ``s . n < 0`` the
+    whole spring is off, tangential part included.
+
+    The law has a kink (a jump, tangentially) on the plane ``s . n = 0``, where Newton's
+    method would not converge quadratically, so it is solved by active sets: each
+    solve holds a contact set (``geom[_G_ON + side]``, 1.0 engaged, 0.0 free; the food
+    always 1.0), within which this law is smooth (``F = -K on s``), and
+    :func:`_contact_consistent` then keeps the solutions whose condyles lie on the side
+    of the plane their set assumed.  The multiplication by ``on`` is exact (1.0 or
+    0.0), so the paper's spring, engaged everywhere, is the previous law to the bit."""
+    stiff = geom[_G_K + point - N_ACTUATORS] * geom[_G_ON + point - N_ACTUATORS]
     return -stiff * sx, -stiff * sy, -stiff * sz, stiff
 
 
@@ -177,6 +198,39 @@ def _spring_kinematics(geom, k, tx, ty, tz, rot):
     rz = rot[6] * x0 + rot[7] * y0 + rot[8] * z0
     fx, fy, fz, stiff = _spring_law_fast(geom, k, tx + rx - x0, ty + ry - y0, tz + rz - z0)
     return rx, ry, rz, fx, fy, fz, stiff
+
+
+@njit(cache=True, _nrt=False)
+def _condyle_press(geom, t, rot, side):
+    """``(s . n, |s|)`` (m) of condyle ``side`` (0 left, 1 right) at pose ``(t, rot)``: how
+    far it is pressed into its fossa along the normal (negative: pulled away), and how
+    far it has moved."""
+    b = _G_R0 + 3 * (N_ACTUATORS + side)
+    x0, y0, z0 = geom[b], geom[b + 1], geom[b + 2]
+    sx = t[0] + rot[0] * x0 + rot[1] * y0 + rot[2] * z0 - x0
+    sy = t[1] + rot[3] * x0 + rot[4] * y0 + rot[5] * z0 - y0
+    sz = t[2] + rot[6] * x0 + rot[7] * y0 + rot[8] * z0 - z0
+    n = _G_NORMAL + 3 * side
+    return (sx * geom[n] + sy * geom[n + 1] + sz * geom[n + 2],
+            np.sqrt(sx * sx + sy * sy + sz * sz))
+
+
+@njit(cache=True, _nrt=False)
+def _contact_consistent(geom, t, rot):
+    """Whether the equilibrium ``(t, rot)`` of the contact set held in ``geom`` is one of
+    the unilateral law's (:func:`_spring_law_py`): every engaged condyle pressed in
+    (``s . n >= 0``, the joint pushes), every free one on the free side (``s . n <= 0``)
+    and within :data:`~jawlab.solvers.checks.MAX_DISPLACEMENT` of its rest position (a
+    condyle that has left its fossa further is a jaw dislocated or opened, outside the
+    validity domain: not an equilibrium of the model)."""
+    for side in range(2):
+        press, moved = _condyle_press(geom, t, rot, side)
+        if geom[_G_ON + side] != 0.0:
+            if not press >= 0.0:
+                return False
+        elif not (press <= 0.0 and moved <= MAX_DISPLACEMENT):
+            return False
+    return True
 
 
 @njit(cache=True, _nrt=False)

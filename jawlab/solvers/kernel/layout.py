@@ -19,6 +19,8 @@ field                              index               unit
 ``muscles.<name>.max_force``       13 + 7i             N
 ``muscles.<name>.origin``          14 + 7i:17 + 7i     m
 ``muscles.<name>.insertion``       17 + 7i:20 + 7i     m
+``tmj.normal`` (left fossa)        41:44               unit vector
+``tmj.model``                      44                  0 spring, 1 unilateral
 =================================  ==================  =====
 
 with ``i`` the muscle's index in :data:`jawlab.model.params.MUSCLE_NAMES`.  Right-side
@@ -40,7 +42,11 @@ _MUSCLE_STRIDE = 7  # max_force, origin (3), insertion (3)
 N_MUSCLES = len(MUSCLE_NAMES)
 N_ACTUATORS = len(ACTUATORS)
 assert N_ACTUATORS == 8  # the fast path unrolls over the eight actuators
-N_PACKED = _MUSCLES + _MUSCLE_STRIDE * N_MUSCLES
+_NORMAL = _MUSCLES + _MUSCLE_STRIDE * N_MUSCLES
+_MODEL = _NORMAL + 3
+N_PACKED = _MODEL + 1
+#: ``tmj.model`` as the packed vector's number.
+TMJ_MODEL_CODES = {"spring": 0.0, "unilateral": 1.0}
 
 
 def _layout() -> dict[str, slice]:
@@ -58,6 +64,8 @@ def _layout() -> dict[str, slice]:
         out[f"muscles.{name}.max_force"] = slice(base, base + 1)
         out[f"muscles.{name}.origin"] = slice(base + 1, base + 4)
         out[f"muscles.{name}.insertion"] = slice(base + 4, base + 7)
+    out["tmj.normal"] = slice(_NORMAL, _NORMAL + 3)
+    out["tmj.model"] = slice(_MODEL, _MODEL + 1)
     return out
 
 
@@ -76,7 +84,13 @@ _G_FORCE = _G_ORIGIN + 3 * N_ACTUATORS  # (8,) max force, N
 _G_COM = _G_FORCE + N_ACTUATORS  # (3,) c0, m
 _G_K = _G_COM + 3  # (3,) stiffness of left TMJ, right TMJ, food, N/m
 _G_WEIGHT = _G_K + 3  # m g, N
-_N_GEOM = _G_WEIGHT + 1
+# The joint model: the fossa normals of the left and right joint (unit, condyle into
+# skull), 1.0 for the unilateral model (0.0 the paper's spring), and the contact set the
+# current solve holds: 1.0 where that spring (left TMJ, right TMJ, food) is engaged.
+_G_NORMAL = _G_WEIGHT + 1  # (2, 3)
+_G_UNILATERAL = _G_NORMAL + 6
+_G_ON = _G_UNILATERAL + 1  # (3,)
+_N_GEOM = _G_ON + 3
 _CONDYLE_LEFT, _CONDYLE_RIGHT, _BITE_POINT = N_ACTUATORS, N_ACTUATORS + 1, N_ACTUATORS + 2
 
 
@@ -107,6 +121,8 @@ def pack_params(params: JawParams, tooth: str) -> np.ndarray:
         out[LAYOUT[f"muscles.{name}.max_force"]] = params.max_force(name)
         out[LAYOUT[f"muscles.{name}.origin"]] = params.origin(name)
         out[LAYOUT[f"muscles.{name}.insertion"]] = params.insertion(name)
+    out[LAYOUT["tmj.normal"]] = params.tmj_normal
+    out[_MODEL] = TMJ_MODEL_CODES[params.tmj_model]
     return out
 
 
@@ -131,3 +147,22 @@ def _expand(p, geom):
     geom[_G_K + 1] = p[_K_TMJ]
     geom[_G_K + 2] = p[_K_FOOD]
     geom[_G_WEIGHT] = p[_MASS] * p[_GRAVITY]
+    for j in range(3):
+        s = -1.0 if j == 0 else 1.0
+        geom[_G_NORMAL + j] = p[_NORMAL + j]
+        geom[_G_NORMAL + 3 + j] = s * p[_NORMAL + j]
+        geom[_G_ON + j] = 1.0
+    geom[_G_UNILATERAL] = p[_MODEL]
+
+
+@njit(cache=True, _nrt=False)
+def _set_contact(geom, contact):
+    """Hold contact set ``contact`` (:data:`CONTACT_SETS`) in ``geom``: each TMJ's spring
+    engaged (1.0) or not (0.0) for the solves that follow."""
+    geom[_G_ON] = 1.0 if contact == 0 or contact == 1 else 0.0
+    geom[_G_ON + 1] = 1.0 if contact == 0 or contact == 2 else 0.0
+
+
+#: The contact sets of the two joints, in the order the active-set solve tries them:
+#: index -> (left engaged, right engaged).
+CONTACT_SETS = ((True, True), (True, False), (False, True), (False, False))

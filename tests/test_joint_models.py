@@ -1,0 +1,187 @@
+"""The joint model as an input (``tmj.model``): the paper's spring unchanged, and the
+unilateral joint (the spring only while the condyle presses into its fossa) solved by
+active sets in the kernel, checked against an independent numpy active-set solve."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from jawlab.errors import ParameterError
+from jawlab.model.compiled import rotvec_to_quat
+from jawlab.model.params import default_params, load_params
+from jawlab.model.patterns import activations
+from jawlab.solvers import balance, kernel
+from jawlab.solvers.kernel.layout import CONTACT_SETS
+from jawlab.solvers.peaks import COUNT_COLUMNS, PEAK_COLUMNS, peak_table
+from jawlab.solvers.registry import solve_teeth
+from jawlab.solvers.result import EQUILIBRIUM_WORDS
+
+FORCES = ("food", "tmj_left", "tmj_right")
+
+
+@pytest.fixture(scope="module")
+def spring():
+    return default_params()
+
+
+@pytest.fixture(scope="module")
+def unilateral():
+    return default_params().replace(**{"tmj.model": "unilateral"})
+
+
+def _kernel(params, tooth):
+    return kernel.solve_equilibria(kernel.pack_params(params, tooth)[None], activations())
+
+
+# ------------------------------------------------------------------ the parameter
+def test_the_default_joint_is_the_papers_spring_with_the_normal_up(spring):
+    assert spring.tmj_model == "spring"
+    assert spring.tmj_normal.tolist() == [0.0, 1.0, 0.0]
+
+
+def test_the_normal_is_normalised_and_a_bad_one_refused():
+    params = load_params(overrides=['tmj.model="unilateral"', "tmj.normal=[0, 3, 4]"])
+    assert np.allclose(params.tmj_normal, [0.0, 0.6, 0.8], rtol=0, atol=1e-15)
+    for bad, word in (("[0, 0, 0]", "non-zero"), ("[0, nan, 0]", "finite"),
+                      ("[0, 1]", "three numbers")):
+        with pytest.raises(ParameterError, match=f"tmj.normal.*{word}"):
+            load_params(overrides=[f"tmj.normal={bad}"])
+
+
+def test_unknown_and_not_yet_available_joint_models_are_refused():
+    with pytest.raises(ParameterError, match="tmj.model: 'eminence' is not yet available"):
+        load_params(overrides=['tmj.model="eminence"'])
+    with pytest.raises(ParameterError, match="tmj.model: expected one of spring, unilateral"):
+        load_params(overrides=['tmj.model="hinge"'])
+
+
+def test_the_joint_model_round_trips_through_the_parameter_file(unilateral, tmp_path):
+    path = tmp_path / "p.toml"
+    path.write_text(unilateral.to_toml(), "utf-8")
+    again = load_params(path, replace=True)
+    assert again.canonical_json() == unilateral.canonical_json()
+
+
+def test_the_mujoco_solvers_refuse_the_unilateral_joint_in_one_line(unilateral):
+    for solver in ("static", "dynamic"):
+        with pytest.raises(ParameterError, match="tmj.model: 'unilateral' is not supported"):
+            solve_teeth(unilateral, ["M1"], solver=solver)
+
+
+# ------------------------------------------------------------- the spring unchanged
+def test_the_spring_ignores_the_normal_to_the_bit(spring):
+    """The paper's spring, with the joint model written out and another normal, gives the
+    default's numbers to the bit in the kernel (every tooth) and MuJoCo static, and its
+    tables keep their columns."""
+    tilted = spring.replace(**{"tmj.model": "spring", "tmj.normal": [0.3, 0.9, 0.1]})
+    for tooth in spring.teeth:
+        ours, theirs = _kernel(spring, tooth), _kernel(tilted, tooth)
+        for key in (*FORCES, "translation", "rotation", "equilibrium"):
+            assert np.array_equal(ours[key], theirs[key]), (tooth, key)
+        assert not ours["equilibrium"].any()
+    a, b = solve_teeth(spring, ["M1"]), solve_teeth(tilted, ["M1"])
+    for key in ("tmj_left", "tmj_right", "food", "qpos"):
+        assert np.array_equal(getattr(a[0], key), getattr(b[0], key))
+    assert a[0].equilibrium is None
+    assert list(peak_table(a).columns) == PEAK_COLUMNS
+
+
+def test_the_spring_pulls_where_the_issue_says(spring):
+    """The property below is not empty: the paper's spring puts a joint in tension at
+    every tooth."""
+    for tooth in spring.teeth:
+        out = _kernel(spring, tooth)
+        tension = (out["tmj_left"][0, :, 1] < 0) | (out["tmj_right"][0, :, 1] < 0)
+        assert tension.sum() > 0, tooth
+
+
+# --------------------------------------------------------------- the unilateral joint
+def test_no_unilateral_equilibrium_pulls_at_any_tooth(unilateral):
+    for tooth in unilateral.teeth:
+        out = _kernel(unilateral, tooth)
+        has = out["equilibrium"][0] != 1
+        assert has.any() and (~has).any(), tooth
+        for side in ("tmj_left", "tmj_right"):
+            y = out[side][0, :, 1]
+            assert np.all(y[has] >= 0.0), (tooth, side, y[has].min())
+            assert np.all(np.isnan(out[side][0][~has])), (tooth, side)
+        assert np.all(np.isnan(out["food"][0][~has]))
+
+
+def test_no_tension_along_a_tilted_normal(unilateral):
+    n = np.array([0.0, 0.8, 0.6])
+    params = unilateral.replace(**{"tmj.normal": n.tolist()})
+    out = _kernel(params, "M1")
+    has = out["equilibrium"][0] != 1
+    assert has.any()
+    assert np.all(out["tmj_left"][0][has] @ n >= 0.0)
+    assert np.all(out["tmj_right"][0][has] @ (n * [-1, 1, 1]) >= 0.0)
+
+
+def test_the_contact_sets_are_one_list():
+    assert tuple(CONTACT_SETS) == tuple(balance.CONTACT_SETS)
+
+
+@pytest.mark.parametrize("tooth", ["I1", "P4", "M1", "M3"])
+def test_the_kernel_agrees_with_the_numpy_active_sets(unilateral, tooth):
+    """Each pattern's verdict (one equilibrium, none, several) is the independent numpy
+    solve's, and the forces agree to 1e-6 N; the kernel's equilibria balance on the
+    numpy balance with the unilateral law applied at their poses."""
+    out = _kernel(unilateral, tooth)
+    ref = balance.active_set_equilibria(unilateral, tooth, activations())
+    code = np.where(ref["count"] == 0, 1, np.where(ref["count"] == 1, 0, 2))
+    assert np.array_equal(out["equilibrium"][0], code)
+    has = ref["count"] > 0
+    for key in FORCES:
+        assert np.nanmax(np.abs(out[key][0][has] - ref[key][has])) < 1e-6, key
+    qpos = np.concatenate([unilateral.centre_of_mass + out["translation"][0][has],
+                           rotvec_to_quat(out["rotation"][0][has])], axis=1)
+    force, moment = balance.net_wrench(unilateral, tooth, qpos, activations()[has])
+    assert np.abs(force).max() < 1e-6 and np.abs(moment).max() < 1e-7
+
+
+def test_no_equilibrium_is_found_alike_by_both_kernel_paths(unilateral):
+    packed = kernel.pack_params(unilateral, "M1")[None]
+    fast = kernel.solve_equilibria(packed, activations())
+    plain = kernel._solve_reference(packed, activations())
+    assert np.array_equal(fast["equilibrium"], plain["equilibrium"])
+    assert (fast["equilibrium"] == 1).any()
+
+
+def test_the_idle_jaw_has_no_equilibrium(unilateral):
+    """With no muscle on, the unilateral joints cannot hold the jaw's weight: it opens."""
+    for tooth in unilateral.teeth:
+        assert _kernel(unilateral, tooth)["equilibrium"][0, 0] == 1
+
+
+# ------------------------------------------------------------------ reporting
+def test_peaks_leave_out_patterns_without_equilibrium_and_count_them(unilateral):
+    (eq,) = solve_teeth(unilateral, ["M1"], solver="kernel")
+    table = peak_table([eq])
+    assert list(table.columns) == PEAK_COLUMNS + COUNT_COLUMNS
+    none = int((eq.equilibrium == 1).sum())
+    assert none > 0
+    assert set(table["patterns_without_equilibrium"]) == {none}
+    assert set(table["patterns_with_several"]) == {int((eq.equilibrium == 2).sum())}
+    assert np.isfinite(table["force_N"]).all()
+    has = eq.equilibrium != 1
+    row = table[(table.location == "tmj_left") & (table.direction == "occlusion")].iloc[0]
+    assert row.force_N == np.nanmax(eq.tmj_left[has, 1])
+    # the fused peaks of the global analyses: the same maxima, the same counts
+    packed = kernel.pack_params(unilateral, "M1")[None]
+    peaks, ext, failures = kernel.peak_forces_checked(packed, activations())
+    assert failures[0] == 0 and ext[0, 3] == none and ext[0, 4] == (eq.equilibrium == 2).sum()
+    assert peaks[0, 1, 1] == row.force_N
+
+
+def test_the_equilibria_table_says_which_patterns_have_none(unilateral, spring):
+    from jawlab.experiments.displacement import equilibria_table
+
+    table = equilibria_table(unilateral, "M1", "kernel")
+    assert set(table["equilibrium"]) <= set(EQUILIBRIUM_WORDS)
+    none = table["equilibrium"] == "none"
+    assert none.any()
+    assert table.loc[none, "tmj_left_y_N"].isna().all()
+    assert (table.loc[~none, ["tmj_left_y_N", "tmj_right_y_N"]] >= 0).all().all()
+    assert "equilibrium" not in equilibria_table(spring, "M1", "kernel").columns
