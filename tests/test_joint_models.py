@@ -63,10 +63,10 @@ def test_the_joint_model_round_trips_through_the_parameter_file(unilateral, tmp_
     assert again.canonical_json() == unilateral.canonical_json()
 
 
-def test_the_mujoco_solvers_refuse_the_unilateral_joint_in_one_line(unilateral):
-    for solver in ("static", "dynamic"):
-        with pytest.raises(ParameterError, match="tmj.model: 'unilateral' is not supported"):
-            solve_teeth(unilateral, ["M1"], solver=solver)
+def test_the_dynamic_solver_refuses_the_unilateral_joint_in_one_line(unilateral):
+    with pytest.raises(ParameterError, match="tmj.model: 'unilateral' is not supported by "
+                                             "the dynamic solver yet"):
+        solve_teeth(unilateral, ["M1"], solver="dynamic")
 
 
 # ------------------------------------------------------------- the spring unchanged
@@ -185,3 +185,17 @@ def test_the_equilibria_table_says_which_patterns_have_none(unilateral, spring):
     assert table.loc[none, "tmj_left_y_N"].isna().all()
     assert (table.loc[~none, ["tmj_left_y_N", "tmj_right_y_N"]] >= 0).all().all()
     assert "equilibrium" not in equilibria_table(spring, "M1", "kernel").columns
+
+
+def test_mujoco_static_agrees_with_the_kernel_at_every_tooth(unilateral):
+    """MuJoCo static's active sets (Newton on MuJoCo's residual, the free joints'
+    tendons slack) find the same verdict for every pattern at every tooth as the kernel,
+    and the same forces to 0.01 N, as the spring's cross-check requires."""
+    static = solve_teeth(unilateral, solver="static", threads=1)
+    ours = solve_teeth(unilateral, solver="kernel", threads=1)
+    for s, k in zip(static, ours, strict=True):
+        assert np.array_equal(s.equilibrium, k.equilibrium), s.tooth
+        has = k.equilibrium != 1
+        for key in FORCES:
+            assert np.abs(getattr(s, key)[has] - getattr(k, key)[has]).max() <= 0.01
+            assert np.isnan(getattr(s, key)[~has]).all()

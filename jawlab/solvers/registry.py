@@ -45,9 +45,13 @@ class KernelOptions:
 
 
 def _prepare_mujoco(params: JawParams, tooth: str) -> CompiledJaw:
-    domain.check_joint_model(params, "MuJoCo (static, dynamic)")
     domain.check_rigid_body(params)
     return CompiledJaw(params, tooth)
+
+
+def _prepare_dynamic(params: JawParams, tooth: str) -> CompiledJaw:
+    domain.check_joint_model(params, "dynamic")
+    return _prepare_mujoco(params, tooth)
 
 
 @dataclass(frozen=True)
@@ -83,7 +87,8 @@ def _solve_static(prepared, activation, *, threads=None, options=None):
     try:
         return solve_static_many(prepared, activation, threads=threads, options=options)
     except NotSettledError as exc:
-        if not _another_path(exc):
+        # the unilateral joint's active sets start every set from rest, as the kernel's do
+        if not _another_path(exc) or any(j.params.tmj_model != "spring" for j in prepared):
             raise
     out = []
     for jaw in prepared:
@@ -363,7 +368,7 @@ SOLVERS: dict[str, Solver] = {s.name: s for s in (
     Solver("static", "Newton's method on MuJoCo's generalised forces (the reference)",
            _prepare_mujoco, _solve_static, StaticOptions(), chunk_cases=8),
     Solver("dynamic", "MuJoCo ramp-and-settle dynamics, as the paper did in ADAMS",
-           _prepare_mujoco, _solve_dynamic, DynamicOptions(), chunk_cases=4),
+           _prepare_dynamic, _solve_dynamic, DynamicOptions(), chunk_cases=4),
     Solver("kernel", "compiled (numba) Newton on the same physics, cross-validated "
            "against MuJoCo static", _prepare_kernel, _solve_kernel, KernelOptions(),
            chunk_cases=256),
@@ -403,7 +408,7 @@ def solve_many(
 ) -> list[Equilibria]:
     """Equilibria of compiled jaws for each activation row (default: all 256 patterns)."""
     chosen = get_solver(solver)
-    prepared = (list(jaws) if chosen.prepare is _prepare_mujoco
+    prepared = (list(jaws) if chosen.prepare in (_prepare_mujoco, _prepare_dynamic)
                 else [chosen.prepare(j.params, j.tooth) for j in jaws])
     return chosen.solve(prepared, activations() if activation is None else activation,
                         threads=threads)

@@ -21,6 +21,7 @@ spring stiffness times that step.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -28,9 +29,17 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
-from jawlab.model.compiled import CompiledJaw, default_threads, integrate_free, per_case
+from jawlab.model.compiled import (
+    CompiledJaw,
+    default_threads,
+    integrate_free,
+    per_case,
+    quat_to_rotvec,
+)
+from jawlab.model.params import mirror
 from jawlab.solvers import domain, kernel
-from jawlab.solvers.checks import check_activation
+from jawlab.solvers.balance import CONTACT_SETS
+from jawlab.solvers.checks import MAX_DISPLACEMENT, MAX_ROTATION, check_activation
 from jawlab.solvers.result import Equilibria, NotSettledError
 
 _RESIDUAL_STEP = 1e-3  # s; only scales qvel, which is divided out again
@@ -57,15 +66,22 @@ class StaticOptions:
                                 "differences")
 
 
-def residual_model(jaw: CompiledJaw) -> mujoco.MjModel:
+def residual_model(jaw: CompiledJaw, contact: int = 0) -> mujoco.MjModel:
     """A copy of the jaw's model whose one step from rest is ``qvel = h M^-1 f(q)``.
 
-    Cached on the jaw: compiling costs about a millisecond.
+    ``contact``: the unilateral joint's contact set held (index into
+    :data:`jawlab.solvers.balance.CONTACT_SETS`; a free joint's spring tendon has no
+    stiffness); 0, both engaged, is the paper's spring.  Cached on the jaw: compiling
+    costs about a millisecond.
     """
-    cached = jaw.cache.get("residual_model")
+    key = "residual_model" if contact == 0 else f"residual_model_{contact}"
+    cached = jaw.cache.get(key)
     if cached is not None:
         return cached
     m = jaw.solver_copy()
+    for name, on in zip(jaw.layout.tmj_tendons, CONTACT_SETS[contact], strict=True):
+        if not on:
+            m.tendon_stiffness[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, name)] = 0.0
     # Plain explicit Euler with every velocity-dependent term off.
     m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     m.opt.timestep = _RESIDUAL_STEP
@@ -81,7 +97,7 @@ def residual_model(jaw: CompiledJaw) -> mujoco.MjModel:
     m.body_mass[body] = _RESIDUAL_MASS
     m.body_inertia[body] = _RESIDUAL_MASS * _RESIDUAL_RADIUS**2
     mujoco.mj_setConst(m, mujoco.MjData(m))  # the free body's cached mass matrix (dof_M0)
-    jaw.cache["residual_model"] = m
+    jaw.cache[key] = m
     return m
 
 
@@ -94,9 +110,12 @@ def _residual_scale(jaw: CompiledJaw) -> np.ndarray:
 class ResidualEvaluator:
     """Batched ``g(q) = M(q)^-1 f(q)`` and sensor readings for a set of jaws."""
 
-    def __init__(self, jaws: Sequence[CompiledJaw], threads: int | None = None):
+    def __init__(self, jaws: Sequence[CompiledJaw], threads: int | None = None,
+                 contact: int = 0):
         self.jaws = list(jaws)
-        self.models = [residual_model(j) for j in self.jaws]
+        #: the contact set held (:func:`residual_model`), for the analytic Jacobian too
+        self.contact = contact
+        self.models = [residual_model(j, contact) for j in self.jaws]
         self._scale = np.stack([_residual_scale(j) for j in self.jaws])
         self.threads = default_threads() if threads is None else threads
         self._pool = mujoco.rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
@@ -220,7 +239,7 @@ class _Unsettled(Exception):
         self.case, self.detail = case, detail
 
 
-def _newton(evaluate, activation, which, options, start=None) -> tuple[np.ndarray, np.ndarray]:
+def _newton(evaluate, activation, which, options, start=None, tolerate=False):
     """Newton's method on MuJoCo's generalised force, per case from its unloaded pose
     (or from ``start``, poses (n, 7)).
 
@@ -229,7 +248,9 @@ def _newton(evaluate, activation, which, options, start=None) -> tuple[np.ndarra
     quadratic and a case needs three or four evaluations.  A case is done when the
     step its measured residual asks for is below ``step_tol``: the pose is then
     within about that distance of the root and its sensors are already read.
-    Raises :class:`_Unsettled` naming the first case that fails.
+    Raises :class:`_Unsettled` naming the first case that fails; with ``tolerate`` (the
+    active sets of the unilateral joint, where a contact set may have no root) returns
+    ``(qpos, sensors, converged)`` instead, the cases that failed dropped.
     """
     n = activation.shape[0]
     mass = np.stack([j.mass_diag for j in evaluate.jaws])[which]
@@ -246,12 +267,15 @@ def _newton(evaluate, activation, which, options, start=None) -> tuple[np.ndarra
         g, sensors[:] = evaluate(qpos, activation, which)
         measured = np.ones(n, dtype=bool)
     active = np.arange(n)
+    failed = np.zeros(n, dtype=bool)
+    contact = np.full(n, evaluate.contact, dtype=np.int64)
     for iteration in range(options.max_iter):
         if iteration < options.fd_after:
             with np.errstate(all="ignore"):
                 wrench = g[active] * mass[active]
             moved, step = kernel.tangent_steps(evaluate.packed, which[active], activation[active],
-                                               qpos[active], wrench)
+                                               qpos[active], wrench, contact[active],
+                                               exact=tolerate)
         else:
             # Newton with an exact Jacobian needs three or four steps; a case still
             # going after this many has a model the analytic Jacobian does not describe.
@@ -264,13 +288,21 @@ def _newton(evaluate, activation, which, options, start=None) -> tuple[np.ndarra
                 & (step * stiffest[which[active]] < _FORCE_ERROR))
         active, moved, step = active[~done], moved[~done], step[~done]
         if active.size == 0:
-            return qpos, sensors
+            return (qpos, sensors, ~failed) if tolerate else (qpos, sensors)
         bad = ~np.isfinite(step) | ~np.all(np.isfinite(moved), axis=1)
-        if bad.any():
+        if bad.any() and tolerate:
+            failed[active[bad]] = True
+            active, moved, step = active[~bad], moved[~bad], step[~bad]
+            if active.size == 0:
+                return qpos, sensors, ~failed
+        elif bad.any():
             raise _Unsettled(int(active[np.argmax(bad)]),
                              f"singular or non-finite Newton step in {int(bad.sum())} of {n} cases")
         g_new, sensors[active] = evaluate(moved, activation[active], which[active])
         qpos[active], measured[active], g[active] = moved, True, g_new
+    if tolerate:
+        failed[active] = True
+        return qpos, sensors, ~failed
     raise _Unsettled(int(active[0]), f"{active.size} of {n} cases did not converge in "
                                      f"{options.max_iter} Newton iterations")
 
@@ -306,8 +338,9 @@ def solve_static_many(
         return []
     activation = check_activation(activation, jaws[0].model.nu)
     for jaw in jaws:
-        domain.check_joint_model(jaw.params, "static")
         domain.check_parameters(jaw.params, jaw.tooth, "static")
+    if any(jaw.params.tmj_model == "unilateral" for jaw in jaws):
+        return _solve_unilateral(jaws, activation, options, threads)
     n = activation.shape[0]
     which = np.repeat(np.arange(len(jaws)), n)
     with domain.quiet_mujoco() as warnings, ResidualEvaluator(jaws, threads) as evaluate:
@@ -328,6 +361,71 @@ def solve_static_many(
         if warnings:  # MuJoCo reset a state: say so rather than what it left behind
             raise domain.mujoco_refusal("static", jaws[0].tooth, warnings) from None
         raise
+
+
+def _solve_unilateral(jaws: Sequence[CompiledJaw], activation: np.ndarray,
+                      options: StaticOptions, threads: int | None) -> list[Equilibria]:
+    """The unilateral joint by active sets on MuJoCo's residual, as the kernel does
+    (:func:`jawlab.solvers.kernel.forces._spring_law_py` states the law): for each contact
+    set, Newton from rest with the free joints' tendons slack (no stiffness); a set's
+    root is kept where consistent (engaged condyles pressed into their fossae, free ones
+    on the free side within MAX_DISPLACEMENT, the mandible turned at most MAX_ROTATION).
+    No consistent set: no equilibrium (NaN, code 1); several: the first's (code 2)."""
+    n = activation.shape[0]
+    which = np.repeat(np.arange(len(jaws)), n)
+    acts = np.tile(activation, (len(jaws), 1))
+    anchors = np.stack([np.stack(j.tmj_anchors) for j in jaws])[which]  # (N, 2, 3)
+    normals = np.stack([np.stack([j.params.tmj_normal, mirror(j.params.tmj_normal)])
+                        for j in jaws])[which]
+    # The kernel's path: analytic Newton steps only (exact for a held contact set; a set
+    # with a free joint may have far roots, whose basins finite differences cross
+    # differently), as many as the kernel takes.
+    options = dataclasses.replace(options, max_iter=kernel.MAX_ITER, fd_after=kernel.MAX_ITER)
+    nsets = len(CONTACT_SETS)
+    consistent = np.zeros((len(which), nsets), dtype=bool)
+    poses, readings = [], []
+    with domain.quiet_mujoco():
+        for c, engaged in enumerate(CONTACT_SETS):
+            with ResidualEvaluator(jaws, threads, contact=c) as evaluate:
+                qpos, sensors, ok = _newton(evaluate, acts, which, options, tolerate=True)
+            condyles = np.stack([sensors[:, jaws[0].condyle_sensors[k]] for k in (0, 1)], 1)
+            s = condyles - anchors
+            press = np.einsum("nsi,nsi->ns", s, normals)
+            moved = np.linalg.norm(s, axis=2)
+            for k, on in enumerate(engaged):
+                ok &= press[:, k] >= 0.0 if on else (press[:, k] <= 0.0) & (
+                    moved[:, k] <= MAX_DISPLACEMENT)
+            ok &= np.linalg.norm(quat_to_rotvec(qpos[:, 3:7]), axis=1) <= MAX_ROTATION
+            consistent[:, c] = ok
+            poses.append(qpos)
+            readings.append(sensors)
+    count = consistent.sum(axis=1)
+    chosen = np.where(count > 0, np.argmax(consistent, axis=1), 0)
+    rows = np.arange(len(which))
+    qpos = np.stack(poses)[chosen, rows]
+    sensors = np.stack(readings)[chosen, rows]
+    on = np.array(CONTACT_SETS, dtype=float)[chosen]  # (N, 2)
+    code = np.where(count == 0, 1, np.where(count == 1, 0, 2))
+    out = []
+    for i, jaw in enumerate(jaws):
+        sl = slice(i * n, (i + 1) * n)
+        forces = jaw.spring_forces(sensors[sl])
+        forces["tmj_left"] = forces["tmj_left"] * on[sl, :1]
+        forces["tmj_right"] = forces["tmj_right"] * on[sl, 1:]
+        q = qpos[sl].copy()
+        has = code[sl] != 1
+        for key in forces:
+            forces[key][~has] = np.nan
+        q[~has] = np.nan
+        translation, rotation = jaw.displacement(q)
+        if has.any():
+            domain.check_equilibria(jaw.params, jaw.tooth, "static", activation[has], q[has],
+                                    tuple(f[has] for f in forces.values()), rotation[has])
+        out.append(Equilibria(
+            tooth=jaw.tooth, solver="static", activation=activation, food=forces["food"],
+            tmj_left=forces["tmj_left"], tmj_right=forces["tmj_right"], qpos=q,
+            translation=translation, rotation=rotation, equilibrium=code[sl]))
+    return out
 
 
 def solve_static(

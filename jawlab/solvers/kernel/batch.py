@@ -40,7 +40,7 @@ from jawlab.solvers.kernel.layout import (
     _expand,
     _set_contact,
 )
-from jawlab.solvers.kernel.pose import _quat_to_mat, _quat_to_rotvec, _retract
+from jawlab.solvers.kernel.pose import _quat_to_mat, _quat_to_rotvec, _retract, _rotate_world
 from jawlab.solvers.kernel.reference import _newton_reference, _solve6
 from jawlab.solvers.result import NotSettledError
 
@@ -244,7 +244,8 @@ def _peaks_kernel(packed, activation, max_iter, reference, dir_axis, dir_sign, p
 
 
 @njit(cache=True)
-def _tangent_steps(packed, which, activation, qpos, wrench, out_qpos, out_step):
+def _tangent_steps(packed, which, contact, exact, activation, qpos, wrench, out_qpos,
+                   out_step):
     """One Newton step per case on a wrench measured elsewhere, with this kernel's
     analytic Jacobian.
 
@@ -262,6 +263,7 @@ def _tangent_steps(packed, which, activation, qpos, wrench, out_qpos, out_step):
     g, gw, jac, dx = np.empty(6), np.empty(6), np.empty((6, 7)), np.empty(6)
     for i in range(qpos.shape[0]):
         _expand(packed[which[i]], geom)
+        _set_contact(geom, contact[i])
         for j in range(3):
             t[j] = qpos[i, j] - geom[_G_COM + j]
         for j in range(4):
@@ -284,7 +286,10 @@ def _tangent_steps(packed, which, activation, qpos, wrench, out_qpos, out_step):
             continue
         for j in range(3):
             out_qpos[i, j] = qpos[i, j] + dx[j]
-        _retract(q, dx[3], dx[4], dx[5])
+        if exact:  # the reference Newton's exact rotation (the unilateral active sets)
+            _rotate_world(q, dx[3], dx[4], dx[5])
+        else:
+            _retract(q, dx[3], dx[4], dx[5])
         for j in range(4):
             out_qpos[i, 3 + j] = q[j]
 
@@ -487,7 +492,7 @@ def peak_forces_checked(
 
 def tangent_steps(
     packed: np.ndarray, which: np.ndarray, activation: np.ndarray, qpos: np.ndarray,
-    wrench: np.ndarray,
+    wrench: np.ndarray, contact: np.ndarray | None = None, exact: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Newton steps for MuJoCo's static solver: the analytic Jacobian applied to a
     generalised force measured by MuJoCo.
@@ -505,6 +510,13 @@ def tangent_steps(
     wrench : numpy.ndarray
         ``(n, 6)`` MuJoCo's generalised force at ``qpos``: force (N, world frame) and
         moment about the centre of mass (N m, body frame).
+    contact : numpy.ndarray, optional
+        ``(n,)`` the contact set held in each case (index into
+        :data:`~jawlab.solvers.kernel.layout.CONTACT_SETS`; default 0, both joints
+        engaged, which is the paper's spring).
+    exact : bool
+        Rotate by the step exactly (as the reference Newton does) rather than to first
+        order: the unilateral joint's active sets, whose far roots' basins depend on it.
 
     Returns
     -------
@@ -515,8 +527,10 @@ def tangent_steps(
     n = qpos.shape[0]
     out_qpos, out_step = np.empty((n, 7)), np.empty(n)
     if n:
+        contact = np.zeros(n, dtype=np.int64) if contact is None else contact
         _tangent_steps(np.ascontiguousarray(packed, dtype=np.float64),
                        np.ascontiguousarray(which, dtype=np.int64),
+                       np.ascontiguousarray(contact, dtype=np.int64), bool(exact),
                        np.ascontiguousarray(activation, dtype=np.float64),
                        np.ascontiguousarray(qpos, dtype=np.float64),
                        np.ascontiguousarray(wrench, dtype=np.float64), out_qpos, out_step)
