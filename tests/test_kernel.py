@@ -216,7 +216,7 @@ def test_unconverged_cases_raise(random_cases):
 @pytest.mark.parametrize(
     ("packed_fn", "activation_fn", "message"),
     [
-        (lambda p: p[0], lambda a: a, r"packed must have shape \(m, 41\)"),
+        (lambda p: p[0], lambda a: a, rf"packed must have shape \(m, {kernel.N_PACKED}\)"),
         (lambda p: p[:, :-1], lambda a: a, r"packed must have shape"),
         (lambda p: np.where(np.arange(p.shape[1]) == 5, np.nan, p), lambda a: a, "non-finite"),
         (lambda p: np.where(np.arange(p.shape[1]) == 6, -1.0, p), lambda a: a,
