@@ -15,6 +15,13 @@ Forces, all through MuJoCo elements:
   exactly the isotropic spring ``F = -K * dx``, so it resists displacement in
   every direction;
 * gravity along -y.
+
+The joint model (``tmj.model``): the paper's spring is the tendon above.  The unilateral
+joint (the spring only while the condyle presses into its fossa) has the same tendons,
+which jawlab's solvers hold engaged or slack contact set by contact set (see
+:func:`jawlab.solvers.kernel.forces._spring_law_py`); MuJoCo on its own would treat them
+as two-sided springs, so the model carries the joint model and the fossa normal as a
+custom text ``jawlab_tmj_model`` for a reader of the exported file.
 """
 
 from __future__ import annotations
@@ -157,6 +164,14 @@ def build_mjcf(params: JawParams, tooth: str, *, visual: bool = True) -> mjcf.Ro
         spring(f"tmj_{side}", f"tmj_anchor_{side}", f"condyle_{side}", params.tmj_stiffness,
                params.tmj_damping)
     spring("food", "food_anchor", "bite", params.food_stiffness, params.food_damping)
+
+    if params.tmj_model != "spring":  # the paper's file stays as it was
+        n = ", ".join(repr(float(v)) for v in params.tmj_normal)
+        root.custom.add("text", name="jawlab_tmj_model",
+                        data=f"tmj.model={params.tmj_model}; tmj.normal=[{n}] (left; right "
+                             "mirrored); the TMJ tendons act only while the condyle presses "
+                             "into its fossa (s.n >= 0), which jawlab's solvers apply by "
+                             "active sets; MuJoCo alone treats them as two-sided springs")
 
     # World positions of the spring ends on the mandible: the reported forces are
     # K * (position - anchor), read from these in every solver.
