@@ -199,3 +199,49 @@ def test_mujoco_static_agrees_with_the_kernel_at_every_tooth(unilateral):
         for key in FORCES:
             assert np.abs(getattr(s, key)[has] - getattr(k, key)[has]).max() <= 0.01
             assert np.isnan(getattr(s, key)[~has]).all()
+
+
+# ------------------------------------------------------------------ the command line
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["peaks", "--tooth", "M1", "--set", 'tmj.model="eminence"'],
+         "tmj.model: 'eminence' is not yet available"),
+        (["peaks", "--tooth", "M1", "--set", "tmj.normal=[0, 0, 0]"], "tmj.normal"),
+        (["peaks", "--tooth", "M1", "--solver", "dynamic", "--set", 'tmj.model="unilateral"'],
+         "not supported by the dynamic solver yet"),
+    ],
+)
+def test_bad_joint_input_exits_2_with_one_line(capsys, argv, needle):
+    from jawlab.cli import main
+
+    code = main(argv)
+    out, err = capsys.readouterr()
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and needle in err and "Traceback" not in err
+
+
+def test_the_cli_reports_patterns_without_equilibrium(capsys):
+    import io
+
+    import pandas as pd
+
+    from jawlab.cli import main
+
+    assert main(["peaks", "--tooth", "I1,M1", "--format", "csv",
+                 "--set", 'tmj.model="unilateral"']) == 0
+    peaks = pd.read_csv(io.StringIO(capsys.readouterr().out))
+    assert list(peaks.columns) == PEAK_COLUMNS + COUNT_COLUMNS
+    assert (peaks.groupby("tooth")["patterns_without_equilibrium"].nunique() == 1).all()
+    assert (peaks["patterns_without_equilibrium"] > 0).all()
+    assert main(["equilibria", "--tooth", "M1", "--format", "csv",
+                 "--set", 'tmj.model="unilateral"']) == 0
+    table = pd.read_csv(io.StringIO(capsys.readouterr().out), keep_default_na=False)
+    assert set(table["equilibrium"]) == {"ok", "none", "several"}
+
+
+def test_the_exported_model_names_its_joint_model(unilateral, spring):
+    from jawlab.model.mjcf import export_xml
+
+    assert 'name="jawlab_tmj_model"' in export_xml(unilateral, "M1")
+    assert "jawlab_tmj_model" not in export_xml(spring, "M1")
