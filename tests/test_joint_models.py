@@ -199,6 +199,7 @@ def test_mujoco_static_agrees_with_the_kernel_at_every_tooth(unilateral):
         for key in FORCES:
             assert np.abs(getattr(s, key)[has] - getattr(k, key)[has]).max() <= 0.01
             assert np.isnan(getattr(s, key)[~has]).all()
+        assert (s.tmj_left[has, 1] >= 0).all() and (s.tmj_right[has, 1] >= 0).all()
 
 
 # ------------------------------------------------------------------ the command line
