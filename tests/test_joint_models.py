@@ -63,12 +63,6 @@ def test_the_joint_model_round_trips_through_the_parameter_file(unilateral, tmp_
     assert again.canonical_json() == unilateral.canonical_json()
 
 
-def test_the_dynamic_solver_refuses_the_unilateral_joint_in_one_line(unilateral):
-    with pytest.raises(ParameterError, match="tmj.model: 'unilateral' is not supported by "
-                                             "the dynamic solver yet"):
-        solve_teeth(unilateral, ["M1"], solver="dynamic")
-
-
 # ------------------------------------------------------------- the spring unchanged
 def test_the_spring_ignores_the_normal_to_the_bit(spring):
     """The paper's spring, with the joint model written out and another normal, gives the
@@ -209,8 +203,6 @@ def test_mujoco_static_agrees_with_the_kernel_at_every_tooth(unilateral):
         (["peaks", "--tooth", "M1", "--set", 'tmj.model="eminence"'],
          "tmj.model: 'eminence' is not yet available"),
         (["peaks", "--tooth", "M1", "--set", "tmj.normal=[0, 0, 0]"], "tmj.normal"),
-        (["peaks", "--tooth", "M1", "--solver", "dynamic", "--set", 'tmj.model="unilateral"'],
-         "not supported by the dynamic solver yet"),
     ],
 )
 def test_bad_joint_input_exits_2_with_one_line(capsys, argv, needle):
@@ -246,3 +238,19 @@ def test_the_exported_model_names_its_joint_model(unilateral, spring):
 
     assert 'name="jawlab_tmj_model"' in export_xml(unilateral, "M1")
     assert "jawlab_tmj_model" not in export_xml(spring, "M1")
+
+
+@pytest.mark.parametrize("tooth", ["I1", "M1"])
+def test_mujoco_dynamic_settles_only_where_the_kernel_finds_an_equilibrium(unilateral, tooth):
+    """Ramp-and-settle per contact set finds the stable equilibria only: never one where
+    the kernel finds none, never several where the kernel finds fewer, and where both
+    give one the forces agree to 0.05 N, as the spring's cross-check requires."""
+    (dyn,) = solve_teeth(unilateral, [tooth], solver="dynamic", threads=2)
+    (ours,) = solve_teeth(unilateral, [tooth], solver="kernel", threads=1)
+    assert np.all(dyn.equilibrium[ours.equilibrium == 1] == 1)
+    assert np.all(ours.equilibrium[dyn.equilibrium == 2] == 2)
+    both = (dyn.equilibrium != 1) & (ours.equilibrium != 1)
+    assert both.sum() > len(both) // 2
+    for key in FORCES:
+        assert np.abs(getattr(dyn, key)[both] - getattr(ours, key)[both]).max() <= 0.05
+    assert (dyn.tmj_left[both, 1] >= 0).all() and (dyn.tmj_right[both, 1] >= 0).all()

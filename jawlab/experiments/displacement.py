@@ -22,9 +22,8 @@ from jawlab.model.compiled import quat_to_mat, quat_to_rotvec
 from jawlab.model.inputs import paper_groups
 from jawlab.model.params import JawParams, mirror
 from jawlab.model.patterns import N_PATTERNS, pattern_name
-from jawlab.solvers.result import EQUILIBRIUM_WORDS
 from jawlab.solvers.registry import DEFAULT_SOLVER, solve_teeth
-from jawlab.solvers.result import Equilibria
+from jawlab.solvers.result import EQUILIBRIUM_WORDS, Equilibria
 
 if TYPE_CHECKING:
     from jawlab.experiments.execute import Executor

@@ -125,8 +125,9 @@ import numpy as np
 from jawlab.errors import NotSettledError, ParameterError
 from jawlab.model.compiled import integrate_free, quat_to_mat, quat_to_rotvec
 from jawlab.model.params import MUSCLE_NAMES, JawParams, mirror
+from jawlab.solvers import checks as _checks
 from jawlab.solvers.balance import geometry, net_wrench, wrench_and_stiffness
-from jawlab.solvers.checks import MAX_DISPLACEMENT, MAX_ROTATION
+from jawlab.solvers.checks import MAX_ROTATION
 
 __all__ = [
     "DYNAMIC_MAX_STEPS", "DYNAMIC_MAX_STIFFNESS_RATIO", "LIMITS", "LEVER_ARM",
@@ -143,7 +144,7 @@ MAX_REACH = 0.3
 MAX_STIFFNESS = 1e12
 #: m; largest displacement of a condyle or the bite point from its rest position
 #: (:data:`jawlab.solvers.checks.MAX_DISPLACEMENT`, one copy).
-MAX_DISPLACEMENT = MAX_DISPLACEMENT
+MAX_DISPLACEMENT = _checks.MAX_DISPLACEMENT
 #: N and N m; largest net force and moment at a returned pose (numpy balance).
 MAX_RESIDUAL_FORCE = 1e-2
 MAX_RESIDUAL_MOMENT = 5e-4
@@ -430,16 +431,6 @@ def check_equilibria(params: JawParams, tooth: str, solver: str, activation: np.
     found = violation(params, tooth, activation, qpos, forces, rotation)
     if found is not None:
         raise refuse(solver, tooth, *found)
-
-
-def check_joint_model(params: JawParams, solver: str) -> None:
-    """Refuse (exit 2, one line) a joint model (``tmj.model``) the solver does not
-    support yet: the MuJoCo solvers model the paper's spring only, so far."""
-    if params.tmj_model != "spring":
-        from jawlab.errors import ParameterError
-
-        raise ParameterError(f"tmj.model: {params.tmj_model!r} is not supported by the "
-                             f"{solver} solver yet (use --solver kernel)")
 
 
 def check_equilibria_many(cases: Sequence[tuple[JawParams, str]], solver: str,

@@ -18,6 +18,7 @@ all muscles, shrinks its slowest mode the most per step.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -26,13 +27,20 @@ import mujoco.rollout
 import numpy as np
 from scipy.optimize import minimize
 
-from jawlab.model.compiled import CompiledJaw, default_threads, per_case
+from jawlab.model.compiled import CompiledJaw, default_threads, per_case, quat_to_mat
 from jawlab.model.params import MUSCLE_NAMES
 from jawlab.model.patterns import activations
 from jawlab.solvers import domain
-from jawlab.solvers.checks import check_activation
+from jawlab.solvers.balance import CONTACT_SETS
+from jawlab.solvers.checks import MAX_DISPLACEMENT, check_activation
 from jawlab.solvers.result import Equilibria, NotSettledError
-from jawlab.solvers.static import ResidualEvaluator, _setting, equilibria_from, rest_stiffness
+from jawlab.solvers.static import (
+    ResidualEvaluator,
+    _setting,
+    active_set_result,
+    equilibria_from,
+    rest_stiffness,
+)
 
 #: m; turns rotation speeds and moments into the scale of the jaw (its lever arms).
 _LEVER_ARM = 0.05
@@ -58,8 +66,28 @@ class DynamicOptions:
 SCHEDULE_PATTERNS = tuple(range(0, 256, 64)) + (255,)
 
 
-def dynamic_model(jaw: CompiledJaw) -> mujoco.MjModel:
-    """The jaw's model with its settling damping and time step (cached on the jaw)."""
+def dynamic_model(jaw: CompiledJaw, contact: int = 0) -> mujoco.MjModel:
+    """The jaw's model with its settling damping and time step (cached on the jaw).
+
+    ``contact``: the unilateral joint's contact set held (index into
+    :data:`jawlab.solvers.balance.CONTACT_SETS`): the same model, damping and step (those
+    of both joints engaged, the paper's spring) with the free joints' tendons slack."""
+    if contact:
+        key = f"dynamic_model_{contact}"
+        if key not in jaw.cache:
+            base = dynamic_model(jaw)
+            m = jaw.solver_copy()
+            m.dof_damping[:] = base.dof_damping
+            m.opt.timestep = base.opt.timestep
+            m.tendon_damping[:] = 0.0
+            m.opt.integrator = base.opt.integrator
+            m.opt.disableflags = base.opt.disableflags
+            for name, on in zip(jaw.layout.tmj_tendons, CONTACT_SETS[contact], strict=True):
+                if not on:
+                    m.tendon_stiffness[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON,
+                                                         name)] = 0.0
+            jaw.cache[key] = m
+        return jaw.cache[key]
     if "dynamic_model" in jaw.cache:
         return jaw.cache["dynamic_model"]
     m = jaw.solver_copy()
@@ -207,12 +235,13 @@ def solve_dynamic_many(
     activation = check_activation(activation, jaws[0].model.nu)
     threads = default_threads() if threads is None else threads
     for jaw in jaws:
-        domain.check_joint_model(jaw.params, "dynamic")
         domain.check_parameters(jaw.params, jaw.tooth, "dynamic")
     with domain.quiet_mujoco() as warnings:
         models = [dynamic_model(j) for j in jaws]
         for jaw, model in zip(jaws, models, strict=True):
             _check_steps(jaw, model, activation, options)
+        if any(jaw.params.tmj_model == "unilateral" for jaw in jaws):
+            return _solve_unilateral(jaws, activation, options, threads)
         try:
             return _solve_dynamic(jaws, models, activation, options, threads)
         except _Unsettled as failed:
@@ -258,6 +287,47 @@ def _solve_dynamic(jaws, models, activation, options, threads) -> list[Equilibri
     ]
 
 
+#: How much longer than ``max_time`` a contact set with a free joint may take to settle.
+_FREE_JOINT_TIME = 10.0
+
+
+def _solve_unilateral(jaws, activation, options, threads) -> list[Equilibria]:
+    """The unilateral joint by active sets, as MuJoCo static and the kernel solve it
+    (:func:`jawlab.solvers.static.active_set_result`): each contact set ramped and
+    settled with the free joints' tendons slack; a case that does not settle by
+    ``max_time`` (times :data:`_FREE_JOINT_TIME` in a set with a free joint: the damping
+    is designed on both joints engaged, and a jaw held at one joint has softer modes), or
+    whose condyle leaves twice MAX_DISPLACEMENT behind (the jaw opens), has no
+    equilibrium in that set.  Settling finds the stable equilibria only."""
+    n = activation.shape[0]
+    acts = np.tile(activation, (len(jaws), 1))
+    which = np.repeat(np.arange(len(jaws)), n)
+    mass = np.stack([j.mass_diag for j in jaws])[which]
+    rest = np.stack([j.qpos0 for j in jaws])[which]
+    pool = mujoco.rollout.Rollout(nthread=threads if threads > 1 else 0)
+    per_set = []
+    try:
+        for c in range(len(CONTACT_SETS)):
+            models = [dynamic_model(j, c) for j in jaws]
+            data = [mujoco.MjData(models[0]) for _ in range(max(1, threads))]
+            held = options if c == 0 else dataclasses.replace(
+                options, max_time=options.max_time * _FREE_JOINT_TIME)
+            qpos = np.empty((acts.shape[0], jaws[0].model.nq))
+            for start in range(0, acts.shape[0], options.batch):
+                sl = slice(start, min(start + options.batch, acts.shape[0]))
+                qpos[sl] = _settle(jaws, models, pool, data, acts[sl], which[sl], held,
+                                   tolerate=True)
+            ok = np.all(np.isfinite(qpos), axis=1)
+            qpos = np.where(ok[:, None], qpos, rest)
+            with ResidualEvaluator(jaws, threads, contact=c) as residual:
+                g, sensors = residual(qpos, acts, which)
+            ok &= _balanced(g * mass, options, slack=1.01)
+            per_set.append((qpos, sensors, ok))
+    finally:
+        pool.close()
+    return active_set_result(jaws, activation, per_set, "dynamic")
+
+
 def _residual_from_step(before, after, dt, mass, damping, qvel_slice):
     """Net force and moment (N, N m) at the pose of ``before``, read off one step's change
     of velocity: MuJoCo's step with implicit damping is ``(M + h D)(v+ - v) / h = f(q) - D v``
@@ -282,7 +352,11 @@ def _balanced(wrench: np.ndarray, options: DynamicOptions, slack: float = 1.0) -
             & _below(wrench[:, 3:], slack * options.moment_tol))
 
 
-def _settle(jaws, models, pool, data, activation, which, options) -> np.ndarray:
+def _settle(jaws, models, pool, data, activation, which, options, tolerate=False
+            ) -> np.ndarray:
+    """Settled poses (n, 7); with ``tolerate`` (the unilateral joint's contact sets) a
+    case that does not settle, or whose condyle moves further than twice
+    MAX_DISPLACEMENT (the jaw opening), is NaN instead of an error."""
     jaw0 = jaws[0]
     n = activation.shape[0]
     state = jaw0.initial_states(np.stack([j.qpos0 for j in jaws])[which])
@@ -298,6 +372,14 @@ def _settle(jaws, models, pool, data, activation, which, options) -> np.ndarray:
         span = options.first_check if first else options.chunk_time
         nstep, first = max(2, int(np.ceil(span / dt.min()))), False
         t0 = state[active, 0]
+        if tolerate:
+            gone = (t0 > options.max_time) | _opened(jaws, which[active],
+                                                     state[active][:, jaw0.qpos_slice])
+            final[active[gone]] = np.nan
+            active = active[~gone]
+            if not active.size:
+                break
+            t0 = state[active, 0]
         if t0.max() > options.max_time:
             worst = active[0]
             raise _Unsettled(int(which[worst]),
@@ -326,6 +408,20 @@ def _settle(jaws, models, pool, data, activation, which, options) -> np.ndarray:
         state[active] = last
         active = active[~settled]
     return final
+
+
+def _opened(jaws, which, qpos) -> np.ndarray:
+    """(n,) whether either condyle is further than twice MAX_DISPLACEMENT from rest (or the
+    pose is not finite): a jaw that has opened and will not settle in this contact set."""
+    with np.errstate(invalid="ignore"):
+        rot = quat_to_mat(qpos[:, 3:7])
+        com0 = np.stack([j.params.centre_of_mass for j in jaws])[which]
+        far = ~np.all(np.isfinite(qpos), axis=1)
+        for k in (0, 1):
+            anchor = np.stack([j.tmj_anchors[k] for j in jaws])[which]
+            s = qpos[:, :3] + np.einsum("nij,nj->ni", rot, anchor - com0) - anchor
+            far |= ~(np.linalg.norm(s, axis=1) <= 2 * MAX_DISPLACEMENT)
+    return far
 
 
 def solve_dynamic(

@@ -50,7 +50,6 @@ def _prepare_mujoco(params: JawParams, tooth: str) -> CompiledJaw:
 
 
 def _prepare_dynamic(params: JawParams, tooth: str) -> CompiledJaw:
-    domain.check_joint_model(params, "dynamic")
     return _prepare_mujoco(params, tooth)
 
 

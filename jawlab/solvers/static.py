@@ -374,36 +374,51 @@ def _solve_unilateral(jaws: Sequence[CompiledJaw], activation: np.ndarray,
     n = activation.shape[0]
     which = np.repeat(np.arange(len(jaws)), n)
     acts = np.tile(activation, (len(jaws), 1))
-    anchors = np.stack([np.stack(j.tmj_anchors) for j in jaws])[which]  # (N, 2, 3)
-    normals = np.stack([np.stack([j.params.tmj_normal, mirror(j.params.tmj_normal)])
-                        for j in jaws])[which]
     # The kernel's path: analytic Newton steps only (exact for a held contact set; a set
     # with a free joint may have far roots, whose basins finite differences cross
     # differently), as many as the kernel takes.
     options = dataclasses.replace(options, max_iter=kernel.MAX_ITER, fd_after=kernel.MAX_ITER)
-    nsets = len(CONTACT_SETS)
-    consistent = np.zeros((len(which), nsets), dtype=bool)
-    poses, readings = [], []
+    per_set = []
     with domain.quiet_mujoco():
-        for c, engaged in enumerate(CONTACT_SETS):
+        for c in range(len(CONTACT_SETS)):
             with ResidualEvaluator(jaws, threads, contact=c) as evaluate:
-                qpos, sensors, ok = _newton(evaluate, acts, which, options, tolerate=True)
-            condyles = np.stack([sensors[:, jaws[0].condyle_sensors[k]] for k in (0, 1)], 1)
-            s = condyles - anchors
-            press = np.einsum("nsi,nsi->ns", s, normals)
-            moved = np.linalg.norm(s, axis=2)
-            for k, on in enumerate(engaged):
-                ok &= press[:, k] >= 0.0 if on else (press[:, k] <= 0.0) & (
-                    moved[:, k] <= MAX_DISPLACEMENT)
+                per_set.append(_newton(evaluate, acts, which, options, tolerate=True))
+    return active_set_result(jaws, activation, per_set, "static")
+
+
+def active_set_result(jaws: Sequence[CompiledJaw], activation: np.ndarray, per_set,
+                      solver: str) -> list[Equilibria]:
+    """The unilateral joint's equilibria from each contact set's solves ``per_set`` (in
+    :data:`CONTACT_SETS` order, each (qpos, sensors, converged) over the jaws x rows):
+    a set's root is kept where consistent - engaged condyles pressed into their fossae
+    (``s . n >= 0``), free ones on the free side within MAX_DISPLACEMENT, the mandible
+    turned at most MAX_ROTATION - as the kernel keeps them.  No consistent set: no
+    equilibrium (NaN, code 1); several: the first's (code 2).  Checked by
+    :mod:`jawlab.solvers.domain` where there is one."""
+    n = activation.shape[0]
+    which = np.repeat(np.arange(len(jaws)), n)
+    anchors = np.stack([np.stack(j.tmj_anchors) for j in jaws])[which]  # (N, 2, 3)
+    normals = np.stack([np.stack([j.params.tmj_normal, mirror(j.params.tmj_normal)])
+                        for j in jaws])[which]
+    consistent = np.zeros((len(which), len(CONTACT_SETS)), dtype=bool)
+    for c, (engaged, (qpos, sensors, ok)) in enumerate(zip(CONTACT_SETS, per_set,
+                                                           strict=True)):
+        ok = ok.copy()
+        condyles = np.stack([sensors[:, jaws[0].condyle_sensors[k]] for k in (0, 1)], 1)
+        s = condyles - anchors
+        press = np.einsum("nsi,nsi->ns", s, normals)
+        moved = np.linalg.norm(s, axis=2)
+        for k, on in enumerate(engaged):
+            ok &= press[:, k] >= 0.0 if on else (press[:, k] <= 0.0) & (
+                moved[:, k] <= MAX_DISPLACEMENT)
+        with np.errstate(invalid="ignore"):
             ok &= np.linalg.norm(quat_to_rotvec(qpos[:, 3:7]), axis=1) <= MAX_ROTATION
-            consistent[:, c] = ok
-            poses.append(qpos)
-            readings.append(sensors)
+        consistent[:, c] = ok
     count = consistent.sum(axis=1)
     chosen = np.where(count > 0, np.argmax(consistent, axis=1), 0)
     rows = np.arange(len(which))
-    qpos = np.stack(poses)[chosen, rows]
-    sensors = np.stack(readings)[chosen, rows]
+    qpos = np.stack([p[0] for p in per_set])[chosen, rows]
+    sensors = np.stack([p[1] for p in per_set])[chosen, rows]
     on = np.array(CONTACT_SETS, dtype=float)[chosen]  # (N, 2)
     code = np.where(count == 0, 1, np.where(count == 1, 0, 2))
     out = []
@@ -419,10 +434,10 @@ def _solve_unilateral(jaws: Sequence[CompiledJaw], activation: np.ndarray,
         q[~has] = np.nan
         translation, rotation = jaw.displacement(q)
         if has.any():
-            domain.check_equilibria(jaw.params, jaw.tooth, "static", activation[has], q[has],
+            domain.check_equilibria(jaw.params, jaw.tooth, solver, activation[has], q[has],
                                     tuple(f[has] for f in forces.values()), rotation[has])
         out.append(Equilibria(
-            tooth=jaw.tooth, solver="static", activation=activation, food=forces["food"],
+            tooth=jaw.tooth, solver=solver, activation=activation, food=forces["food"],
             tmj_left=forces["tmj_left"], tmj_right=forces["tmj_right"], qpos=q,
             translation=translation, rotation=rotation, equilibrium=code[sl]))
     return out
