@@ -23,7 +23,7 @@ from jawlab.model.inputs import paper_groups
 from jawlab.model.params import JawParams, mirror
 from jawlab.model.patterns import N_PATTERNS, pattern_name
 from jawlab.solvers.registry import DEFAULT_SOLVER, solve_teeth
-from jawlab.solvers.result import Equilibria
+from jawlab.solvers.result import EQUILIBRIUM_WORDS, Equilibria
 
 if TYPE_CHECKING:
     from jawlab.experiments.execute import Executor
@@ -80,7 +80,10 @@ def equilibria_frame(params: JawParams, eq: Equilibria) -> pd.DataFrame:
         for k, axis in enumerate("xyz"):
             data[f"{name}_d{axis}_mm"] = 1e3 * d[:, k]
     data["rotation_deg"] = np.degrees(rotation_angle(eq.qpos))
-    return pd.DataFrame(data, columns=EQUILIBRIA_COLUMNS)
+    if eq.equilibrium is None:  # the paper's spring: one equilibrium every pattern
+        return pd.DataFrame(data, columns=EQUILIBRIA_COLUMNS)
+    data["equilibrium"] = [EQUILIBRIUM_WORDS[int(c)] for c in eq.equilibrium]
+    return pd.DataFrame(data, columns=[*EQUILIBRIA_COLUMNS, "equilibrium"])
 
 
 def equilibria_table(params: JawParams, tooth: str, solver: str = DEFAULT_SOLVER, *,

@@ -125,6 +125,7 @@ import numpy as np
 from jawlab.errors import NotSettledError, ParameterError
 from jawlab.model.compiled import integrate_free, quat_to_mat, quat_to_rotvec
 from jawlab.model.params import MUSCLE_NAMES, JawParams, mirror
+from jawlab.solvers import checks as _checks
 from jawlab.solvers.balance import geometry, net_wrench, wrench_and_stiffness
 from jawlab.solvers.checks import MAX_ROTATION
 
@@ -141,8 +142,9 @@ MIN_SEPARATION = 0.005
 MAX_REACH = 0.3
 #: N/m; stiffest TMJ or food spring (conditioning: see the module docstring).
 MAX_STIFFNESS = 1e12
-#: m; largest displacement of a condyle or the bite point from its rest position.
-MAX_DISPLACEMENT = 0.05
+#: m; largest displacement of a condyle or the bite point from its rest position
+#: (:data:`jawlab.solvers.checks.MAX_DISPLACEMENT`, one copy).
+MAX_DISPLACEMENT = _checks.MAX_DISPLACEMENT
 #: N and N m; largest net force and moment at a returned pose (numpy balance).
 MAX_RESIDUAL_FORCE = 1e-2
 MAX_RESIDUAL_MOMENT = 5e-4

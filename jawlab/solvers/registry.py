@@ -27,7 +27,7 @@ from jawlab.model.patterns import activations
 from jawlab.solvers import domain, kernel
 from jawlab.solvers.checks import check_activation
 from jawlab.solvers.dynamic import DynamicOptions, solve_dynamic_many
-from jawlab.solvers.result import Equilibria
+from jawlab.solvers.result import EQ_NONE, Equilibria
 from jawlab.solvers.static import StaticOptions, _setting, solve_static_many
 
 #: The solver the book states its physics with, and every command's default.
@@ -47,6 +47,10 @@ class KernelOptions:
 def _prepare_mujoco(params: JawParams, tooth: str) -> CompiledJaw:
     domain.check_rigid_body(params)
     return CompiledJaw(params, tooth)
+
+
+def _prepare_dynamic(params: JawParams, tooth: str) -> CompiledJaw:
+    return _prepare_mujoco(params, tooth)
 
 
 @dataclass(frozen=True)
@@ -82,7 +86,8 @@ def _solve_static(prepared, activation, *, threads=None, options=None):
     try:
         return solve_static_many(prepared, activation, threads=threads, options=options)
     except NotSettledError as exc:
-        if not _another_path(exc):
+        # the unilateral joint's active sets start every set from rest, as the kernel's do
+        if not _another_path(exc) or any(j.params.tmj_model != "spring" for j in prepared):
             raise
     out = []
     for jaw in prepared:
@@ -142,9 +147,20 @@ def _kernel_checked(cases, packed, activation, threads, reference: bool):
         raise domain.diagnose(cases[0].params, cases[0].tooth, "kernel", activation,
                               detail) from None
     qpos = _kernel_poses(packed, out)
-    domain.check_equilibria_many([(c.params, c.tooth) for c in cases], "kernel", activation,
-                                 qpos, (out["food"], out["tmj_left"], out["tmj_right"]),
-                                 out["rotation"])
+    none = out["equilibrium"] == EQ_NONE
+    if not none.any():
+        domain.check_equilibria_many([(c.params, c.tooth) for c in cases], "kernel",
+                                     activation, qpos,
+                                     (out["food"], out["tmj_left"], out["tmj_right"]),
+                                     out["rotation"])
+        return out, qpos
+    # Patterns without an equilibrium have no pose to check: the others are checked.
+    for i, case in enumerate(cases):
+        rows = ~none[i]
+        if rows.any():
+            domain.check_equilibria(case.params, case.tooth, "kernel", activation[rows],
+                                    qpos[i][rows], tuple(out[k][i][rows] for k in _FORCES),
+                                    out["rotation"][i][rows])
     return out, qpos
 
 
@@ -194,7 +210,9 @@ def _solve_kernel(prepared, activation, *, threads=None, options=None):
         result.append(Equilibria(
             tooth=case.tooth, solver="kernel", activation=activation, food=out["food"][i],
             tmj_left=out["tmj_left"][i], tmj_right=out["tmj_right"][i], qpos=qpos,
-            translation=out["translation"][i], rotation=out["rotation"][i]))
+            translation=out["translation"][i], rotation=out["rotation"][i],
+            equilibrium=(None if case.packed[kernel.LAYOUT["tmj.model"]][0] == 0.0
+                         else out["equilibrium"][i])))
     return result
 
 
@@ -261,9 +279,12 @@ def packed_geometry(packed: np.ndarray) -> dict[str, np.ndarray]:
     tmj = _field(packed, "tmj.position")
     points = np.stack([*ins, tmj, tmj * _MIRROR, _field(packed, "tooth")], axis=1)
     k_tmj, k_food = _field(packed, "tmj.stiffness")[:, 0], _field(packed, "food.stiffness")[:, 0]
+    normal = _field(packed, "tmj.normal")
     return {"c0": com, "r0": points - com[:, None], "origin": np.stack(ori, axis=1),
             "fmax": np.stack(fmax, axis=1), "stiffness": np.stack([k_tmj, k_tmj, k_food], 1),
-            "weight": _field(packed, "mandible.mass")[:, 0] * _field(packed, "gravity")[:, 0]}
+            "weight": _field(packed, "mandible.mass")[:, 0] * _field(packed, "gravity")[:, 0],
+            "unilateral": _field(packed, "tmj.model")[:, 0],
+            "normal": np.stack([normal, normal * _MIRROR], axis=1)}
 
 
 def _run_peaks(packed: np.ndarray, activation: np.ndarray, threads, reference: bool):
@@ -346,7 +367,7 @@ SOLVERS: dict[str, Solver] = {s.name: s for s in (
     Solver("static", "Newton's method on MuJoCo's generalised forces (the reference)",
            _prepare_mujoco, _solve_static, StaticOptions(), chunk_cases=8),
     Solver("dynamic", "MuJoCo ramp-and-settle dynamics, as the paper did in ADAMS",
-           _prepare_mujoco, _solve_dynamic, DynamicOptions(), chunk_cases=4),
+           _prepare_dynamic, _solve_dynamic, DynamicOptions(), chunk_cases=4),
     Solver("kernel", "compiled (numba) Newton on the same physics, cross-validated "
            "against MuJoCo static", _prepare_kernel, _solve_kernel, KernelOptions(),
            chunk_cases=256),
@@ -386,7 +407,7 @@ def solve_many(
 ) -> list[Equilibria]:
     """Equilibria of compiled jaws for each activation row (default: all 256 patterns)."""
     chosen = get_solver(solver)
-    prepared = (list(jaws) if chosen.prepare is _prepare_mujoco
+    prepared = (list(jaws) if chosen.prepare in (_prepare_mujoco, _prepare_dynamic)
                 else [chosen.prepare(j.params, j.tooth) for j in jaws])
     return chosen.solve(prepared, activations() if activation is None else activation,
                         threads=threads)
