@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 import pandas as pd
 
 from jawlab.errors import ParameterError
-from jawlab.model.params import JawParams, Tooth, get_dotted, load_params
+from jawlab.model.params import JawParams, Tooth, check_joint_model, get_dotted, load_params
 
 if TYPE_CHECKING:
     from jawlab.experiments.execute import Executor
@@ -229,6 +229,7 @@ def oat(jaw: Jaw, tooth: str = "M1", parameters: str | Sequence[str] = "paper", 
     """``jawlab sensitivity oat``: every input of the paper's Table 3 (``parameters``:
     ``paper``, ``all`` or names) moved alone over its range, all 256 patterns solved for
     each set, with the food at ``tooth``."""
+    check_joint_model(jaw.model, "jawlab.oat")
     from jawlab.experiments import oat as run_oat
     from jawlab.experiments.oat import table4_from_peaks
     from jawlab.model.inputs import read_ranges, select_groups
@@ -292,6 +293,7 @@ def sobol(jaw: Jaw, tooth: str = "M1", n: int = 1024, *, inputs: str | Sequence[
     >>> result.X.shape, result.Y.shape  # N (D + 2) rows of the paper's 29 inputs, 15 peaks
     ((248, 29), (248, 15))
     """
+    check_joint_model(jaw.model, "jawlab.sobol")
     from jawlab.model.inputs import is_power_of_two
 
     if not is_power_of_two(n):
@@ -308,6 +310,7 @@ def morris(jaw: Jaw, tooth: str = "M1", r: int = 20, *, inputs: str | Sequence[s
            store_root: str | os.PathLike | None = None) -> GlobalAnalysis:
     """``jawlab sensitivity morris``: Morris elementary effects (mu*, sigma) of the 15 peak
     forces over ``r`` trajectories."""
+    check_joint_model(jaw.model, "jawlab.morris")
     if isinstance(r, bool) or not isinstance(r, int) or r < 2:
         raise ParameterError(f"r {r!r}: give at least 2 trajectories")
     return _global("morris", jaw, tooth, r, inputs=inputs, seed=seed, second_order=False,
@@ -322,6 +325,7 @@ def recruit(jaw: Jaw, tooth: str, force: Sequence[float], criterion: str = "sums
     the sum of squared activations, or ``minmax``, the largest); ``free`` names components
     left to the optimiser (e.g. ``"xz"``).  One row, the table of ``recruit.csv``; a force
     beyond reach raises :class:`jawlab.NotSolvableError` naming the reachable range."""
+    check_joint_model(jaw.model, "jawlab.recruit")
     from jawlab.experiments import recruit as run_recruit
 
     params = jaw.model
@@ -336,6 +340,7 @@ def max_forces(jaw: Jaw, tooth: str = "M1", *, solver: str = "static") -> pd.Dat
     """``jawlab optimize maxforce``: the largest force at the tooth and each joint in each
     direction over graded activations, beside the best on/off pattern (``maxforce.csv``);
     ``tooth="all"`` for every tooth (a ``tooth`` column first)."""
+    check_joint_model(jaw.model, "jawlab.max_forces")
     from jawlab.experiments import max_forces as run_max
     from jawlab.experiments import max_forces_teeth
 

@@ -21,7 +21,14 @@ from typing import TYPE_CHECKING
 
 from jawlab import __version__
 from jawlab.errors import ExecutionError, NotSettledError, ParameterError, UsageError
-from jawlab.model.params import JawParams, Tooth, default_params_text, load_params
+from jawlab.model.params import (
+    JOINT_MODEL_COMMANDS,
+    JawParams,
+    Tooth,
+    check_joint_model,
+    default_params_text,
+    load_params,
+)
 from jawlab.outputs import USER_PATH_ERRNOS, OutputSet, check_out_file, write_file
 
 if TYPE_CHECKING:
@@ -65,7 +72,10 @@ def _add_params_options(p: argparse.ArgumentParser) -> None:
 
 
 def _params(args: argparse.Namespace) -> JawParams:
-    return load_params(args.params, args.overrides)
+    params = load_params(args.params, args.overrides)
+    if args.command not in JOINT_MODEL_COMMANDS:
+        check_joint_model(params, f"jawlab {args.command}")
+    return params
 
 
 # ------------------------------------------------------------------ options

@@ -254,3 +254,31 @@ def test_mujoco_dynamic_settles_only_where_the_kernel_finds_an_equilibrium(unila
     for key in FORCES:
         assert np.abs(getattr(dyn, key)[both] - getattr(ours, key)[both]).max() <= 0.05
     assert (dyn.tmj_left[both, 1] >= 0).all() and (dyn.tmj_right[both, 1] >= 0).all()
+
+
+@pytest.mark.parametrize("argv", [
+    ["sensitivity", "oat"], ["sweep"], ["optimize", "maxforce"], ["contributions"],
+    ["stiffness"], ["sensitivity", "sobol", "--n", "8"], ["sensitivity", "morris", "--r", "4"],
+    ["notebook", "peaks", "--no-html"]])
+def test_analyses_not_yet_taking_a_joint_model_refuse_it_in_one_line(argv, tmp_path, capsys):
+    """Only peaks, equilibria and the exported model take a one-sided joint so far; every
+    other command refuses it before any work (exit 2), where it failed deep in its store or
+    answered without saying that some patterns had no equilibrium."""
+    from jawlab import cli
+
+    status = cli.main([*argv, "--set", 'tmj.model="unilateral"', "-o", str(tmp_path / "out")])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(lines) == 1, lines
+    assert "not yet supported" in lines[0] and "tmj.model" in lines[0], lines
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_api_analyses_refuse_a_joint_model_they_do_not_take():
+    import jawlab
+
+    jaw = jawlab.Jaw(overrides={"tmj.model": "unilateral"})
+    for analysis in (jawlab.oat, jawlab.sobol, jawlab.morris, jawlab.max_forces):
+        with pytest.raises(jawlab.InputError, match="not yet supported"):
+            analysis(jaw)
+    peaks = jaw.peaks(teeth="M1", solver="kernel")  # peaks take it, and count the patterns
+    assert (peaks.patterns_without_equilibrium > 0).all()

@@ -266,7 +266,7 @@ def check_values(values: Mapping[str, Any], defaults: Mapping[str, Parameter],
                  solvers: Sequence[str]) -> None:
     """Reject, before any kernel starts, values that jawlab itself would reject;
     ``solvers``: the registered solvers' names (the command line passes them)."""
-    from jawlab.model.params import load_params
+    from jawlab.model.params import check_joint_model, load_params
 
     def value(name: str) -> Any:
         return values[name] if name in values else defaults[name].default
@@ -281,6 +281,7 @@ def check_values(values: Mapping[str, Any], defaults: Mapping[str, Parameter],
                              f"{high} ({value(high)})")
     params = load_params(value("params_file"), value("overrides"))  # ParameterError -> exit 2
     params.bite_point(value("tooth"))  # an unknown tooth: exit 2 before any kernel starts
+    check_joint_model(params, "the book's notebooks")
     if value("solver") not in solvers:
         raise UsageError(f"-p solver: {value('solver')!r} is not one of {', '.join(solvers)}")
     workers = value("workers")

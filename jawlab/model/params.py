@@ -140,6 +140,22 @@ def _vector(value: Any, key: str, positive: bool = False) -> list[float]:
     return [_number(v, f"{key}[{i}]", positive) for i, v in enumerate(value)]
 
 
+#: What takes a joint model other than the spring so far; every analysis built on the
+#: 256 patterns' peaks still assumes each pattern has an equilibrium.
+JOINT_MODEL_COMMANDS = ("params", "export-mjcf", "peaks", "equilibria")
+
+
+def check_joint_model(params: JawParams, what: str) -> None:
+    """Refuse (ParameterError) a joint model other than the spring for ``what``, an
+    analysis that does not yet take one: with a one-sided joint some patterns have no
+    equilibrium, and its results store, regressions and searches need every pattern's."""
+    model = params.tmj_model
+    if model != "spring":
+        raise ParameterError(
+            f"tmj.model: {model!r} is not yet supported by {what} (so far only "
+            f"{', '.join(JOINT_MODEL_COMMANDS)} take it); use the default \"spring\" here")
+
+
 def _tmj_model(value: Any) -> str:
     """``tmj.model``: one of :data:`TMJ_MODELS` (``"eminence"`` is declared, not yet built)."""
     if value in _TMJ_MODELS_LATER:
