@@ -13,7 +13,7 @@ from jawlab.model.params import DEFAULT_TEETH, MUSCLE_NAMES, ParameterError, def
 from jawlab.model.patterns import activations
 from jawlab.solvers import kernel
 from jawlab.solvers.balance import net_wrench
-from jawlab.solvers.kernel import batch, fast, forces, lanes, layout, pose  # white-box parts
+from jawlab.solvers.kernel import batch, block, fast, forces, layout  # white-box parts
 from jawlab.solvers.static import solve_static_many
 
 FORCES = ("food", "tmj_left", "tmj_right")
@@ -259,28 +259,41 @@ def test_fast_path_matches_plain_newton(random_cases):
     np.testing.assert_allclose(fast["rotation"], plain["rotation"], rtol=0, atol=1e-12)
 
 
+def _lanes_at(geom, acts, ts, qs):
+    """A block scratch whose lanes hold the activations ``acts`` and poses ``(ts, qs)``."""
+    W = block.W
+    S = np.zeros(block.N_BLOCK)
+    for v in range(W):
+        S[block._B_ACT + v:block._B_ACT + 8 * W:W] = acts[v]
+        S[block._B_FORCE + v:block._B_FORCE + 8 * W:W] = acts[v] * geom[
+            layout._G_FORCE:layout._G_FORCE + 8]
+        S[block._B_T + v:block._B_T + 3 * W:W] = ts[v]
+        S[block._B_Q + v:block._B_Q + 4 * W:W] = qs[v]
+    block._block_rot(S)
+    return S
+
+
 def test_fast_jacobian_equals_reference_jacobian(params):
-    """The outer-product Jacobian of the fast path equals the term-by-term one."""
+    """The fast path's outer-product Jacobian and its wrench-only evaluation, every lane of
+    a block at a pose of its own, equal the term-by-term ones of forces._wrench."""
     rng = np.random.default_rng(5)
     p = kernel.pack_params(params, "M1")
     geom = np.empty(layout._N_GEOM)
     layout._expand(p, geom)
-    for _ in range(5):
-        act = rng.uniform(0.0, 1.0, 8) * (rng.uniform(size=8) < 0.7)
-        t = rng.uniform(-2e-3, 2e-3, 3)
-        q = rotvec_to_quat(rng.uniform(-0.2, 0.2, 3)[None])[0]
-        g_ref, jac_ref = forces._wrench_at(p, act, t, q)
-        rot = np.empty(9)
-        pose._quat_to_mat(q, rot)
-        scratch = np.empty(lanes._N_LANES)
-        lanes._lanes_init(geom, scratch)
-        lanes._lanes_act(scratch, act)
-        g, jac = np.empty(6), np.empty((6, 7))
-        lanes._wrench_jac(geom, scratch, t, rot, g, jac)
-        g_only = np.empty(6)
-        lanes._wrench_only(geom, scratch, t, rot, g_only)
+    W = block.W
+    acts = rng.uniform(0.0, 1.0, (W, 8)) * (rng.uniform(size=(W, 8)) < 0.7)
+    ts = rng.uniform(-2e-3, 2e-3, (W, 3))
+    qs = rotvec_to_quat(rng.uniform(-0.2, 0.2, (W, 3)))
+    S = _lanes_at(geom, acts, ts, qs)
+    block._block_wrench_jac(geom, S)
+    block._block_wrench(geom, S, block._B_G)
+    for v in range(W):
+        g_ref, jac_ref = forces._wrench_at(p, acts[v], ts[v], qs[v])
+        jac = S[block._B_JAC + v:block._B_JAC + 42 * W:W].reshape(6, 7)[:, :6]
+        g = S[block._B_GJ + v:block._B_GJ + 6 * W:W]
+        g_only = S[block._B_G + v:block._B_G + 6 * W:W]
         scale = np.abs(jac_ref).max()
-        np.testing.assert_allclose(jac[:, :6], jac_ref, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(jac, jac_ref, rtol=0, atol=1e-12 * scale)
         np.testing.assert_allclose(g, g_ref, rtol=0, atol=1e-12 * np.abs(g_ref).max())
         np.testing.assert_allclose(g_only, g, rtol=0, atol=1e-12 * np.abs(g_ref).max())
 
@@ -325,18 +338,13 @@ def test_turned_over_root_is_refused(params):
     act = activations()
     geom = np.empty(layout._N_GEOM)
     layout._expand(p[0], geom)
-    lin = np.empty((fast._N_LIN, 6, 7))
-    fast._linearise(geom, lin)
-    t, q, rot = np.empty(3), np.empty(4), np.empty(9)
-    g, jac, dx = np.empty(6), np.empty((6, 7)), np.empty(6)
-    perm = np.empty(6, dtype=np.int64)
-    scratch = np.empty(lanes._N_LANES)
-    lanes._lanes_init(geom, scratch)
+    lin = batch._linear_parts(geom)
     refused = 0
-    for row in act:
-        for reference in (False, True):
-            status = batch._case(geom, lin.reshape(fast._N_LIN, 42), scratch, row,
-                                 kernel.MAX_ITER, reference, t, q, rot, g, jac, perm, dx)
+    for reference in (False, True):
+        scratch = batch._set_scratch(p[0])
+        t, q, rot = scratch[2:5]
+        for j in range(len(act)):
+            status, _ = batch._solve_row(act, j, geom, lin, reference, kernel.MAX_ITER, *scratch[2:])
             angle = 2 * np.arccos(min(1.0, abs(q[0])))
             if status >= 0:
                 assert angle <= kernel.MAX_ROTATION
@@ -348,27 +356,36 @@ def test_turned_over_root_is_refused(params):
 
 
 def test_unpivoted_lu_solves_and_refuses_unfit_pivots():
-    """The fast LU solves a negative definite system; it refuses (so the caller falls
-    back to partial pivoting) a matrix whose pivot is positive or small."""
+    """The lanes' LU without row exchanges solves a negative definite system; it refuses
+    a matrix whose pivot is positive or small, which the block then factorises with
+    partial pivoting: every lane is solved, each by the factorisation it needs."""
     rng = np.random.default_rng(11)
     m = rng.normal(size=(6, 6))
     jac = -(m @ m.T + 6 * np.eye(6)) + 0.1 * rng.normal(size=(6, 6))
-    g = rng.normal(size=6)
-    perm, dx = np.empty(6, dtype=np.int64), np.empty(6)
-    for factorise in (fast._lu6_fast, fast._lu6):
+    bad = [np.roll(jac, 1, axis=0), jac - np.diag([0, 0, jac[2, 2], 0, 0, 0])]
+    W = block.W
+    mats = [jac + 0.01 * v * np.eye(6) for v in range(W)]
+    mats[1], mats[W - 2] = bad
+    g = rng.normal(size=(W, 6))
+    S = np.zeros(block.N_BLOCK)
+    P = np.zeros(block.N_BLOCK_INT, dtype=np.int64)
+    for v in range(W):
         a = np.zeros((6, 7))
-        a[:, :6] = jac
-        assert factorise(a, perm)
-        fast._lu_step(a, perm, g, dx)
-        np.testing.assert_allclose(jac @ dx, -g, rtol=0, atol=1e-12)
-    for bad in (np.roll(jac, 1, axis=0), jac - np.diag([0, 0, jac[2, 2], 0, 0, 0])):
-        a = np.zeros((6, 7))
-        a[:, :6] = bad
-        assert not fast._lu6_fast(a, perm)
-        a[:, :6] = bad
-        assert fast._lu6(a, perm)
-        fast._lu_step(a, perm, g, dx)
-        np.testing.assert_allclose(bad @ dx, -g, rtol=0, atol=1e-10)
+        a[:, :6] = mats[v]
+        S[block._B_JAC + v:block._B_JAC + 42 * W:W] = a.ravel()
+        S[block._B_G + v:block._B_G + 6 * W:W] = g[v]
+        S[block._B_LIVE + v] = 1.0
+    for i in range(6):
+        P[block._P_PERM + i * W:block._P_PERM + (i + 1) * W] = i
+    block._block_factorise(S, P, 0, np.empty((6, 7)), np.empty(6, dtype=np.int64))
+    ok = S[block._B_OK:block._B_OK + W]
+    assert list(ok == 0) == [v in (1, W - 2) for v in range(W)]
+    assert P[block._P_PIVOTED] == 1
+    block._block_lu_step(S, P)
+    for v in range(W):
+        dx = S[block._B_DX + v:block._B_DX + 6 * W:W]
+        np.testing.assert_allclose(mats[v] @ dx, -g[v], rtol=0, atol=1e-10)
+        assert S[block._B_NEW + v] == np.abs(dx).max()
 
 
 def test_the_compiled_cache_is_stamped_with_every_source_it_compiles(tmp_path):

@@ -13,10 +13,10 @@ The package's modules, one concern each (a module imports only those above it):
 * :mod:`~jawlab.solvers.kernel.forces`: the physics, the point forces (muscles, the
   TMJs' and the food's springs, the weight) and their analytic Jacobian;
 * :mod:`~jawlab.solvers.kernel.reference`: plain Newton, the reference algorithm;
-* :mod:`~jawlab.solvers.kernel.lanes`: the fast path's wrench and Jacobian, the muscles
-  as eight vectorised lanes;
 * :mod:`~jawlab.solvers.kernel.fast`: the fast algorithm (linear prediction, chord
-  steps, LU without row exchanges);
+  steps, LU without row exchanges) and its per-set linear parts;
+* :mod:`~jawlab.solvers.kernel.block`: the fast algorithm for eight patterns at once,
+  each a SIMD lane;
 * :mod:`~jawlab.solvers.kernel.batch`: the batch loops and the public API with its
   input checks;
 * :mod:`~jawlab.solvers.kernel._jit`: numba's flags, and a cache kept fresh across the

@@ -26,9 +26,12 @@ from numba.core import caching
 
 #: fused multiply-add only: no reassociation, NaN and inf kept
 _FAST = {"contract"}
-#: the lanes' maps (:mod:`jawlab.solvers.kernel.lanes`): also numpy's error model, so a
-#: division by zero is inf rather than a branch to raise
-_VEC = {"cache": True, "fastmath": _FAST, "error_model": "numpy", "_nrt": False}
+#: the maps over SIMD lanes (:mod:`jawlab.solvers.kernel.block`): numpy's error model, so
+#: a division by zero is inf rather than a branch to raise (which would stop LLVM from
+#: vectorising the loop); with fused multiply-add (_VEC) or, where the per-pattern code
+#: had none (the quaternion's matrix), without (_VEC_EXACT)
+_VEC_EXACT = {"cache": True, "error_model": "numpy", "_nrt": False}
+_VEC = {**_VEC_EXACT, "fastmath": _FAST}
 
 _HERE = Path(__file__).resolve().parent
 _JAWLAB = _HERE.parent.parent

@@ -22,10 +22,17 @@ from jawlab.model.directions import DIRECTIONS, LOCATIONS
 from jawlab.model.params import MUSCLE_NAMES
 from jawlab.solvers.checks import check_activation
 from jawlab.solvers.kernel._jit import njit
+from jawlab.solvers.kernel.block import (
+    N_BLOCK,
+    N_BLOCK_INT,
+    W,
+    _lane_pose,
+    _load_block,
+    _newton_block,
+)
 from jawlab.solvers.kernel.convergence import MAX_ITER
-from jawlab.solvers.kernel.fast import _N_LIN, _linearise, _newton
+from jawlab.solvers.kernel.fast import _N_LIN, _linearise
 from jawlab.solvers.kernel.forces import _contact_consistent, _spring_force, _wrench
-from jawlab.solvers.kernel.lanes import _N_LANES, _lanes_init
 from jawlab.solvers.kernel.layout import (
     _BITE_POINT,
     _CONDYLE_LEFT,
@@ -48,15 +55,6 @@ from jawlab.solvers.result import NotSettledError
 _DIR_AXIS = np.array([DIRECTIONS[d][0] for d in DIRECTIONS], dtype=np.int64)
 _DIR_SIGN = np.array([DIRECTIONS[d][1] for d in DIRECTIONS], dtype=np.float64)
 assert LOCATIONS == ("tooth", "tmj_left", "tmj_right")  # the kernel's output order
-
-
-@njit(cache=True, _nrt=False)
-def _case(geom, lin, lanes, act, max_iter, reference, t, q, rot, g, jac, perm, dx):
-    """One equilibrium by :func:`~jawlab.solvers.kernel.fast._newton`, or by
-    :func:`~jawlab.solvers.kernel.reference._newton_reference` if asked."""
-    if reference:
-        return _newton_reference(geom, act, max_iter, t, q, rot, g, jac, dx)
-    return _newton(geom, lin, lanes, act, max_iter, t, q, rot, g, jac, perm, dx)
 
 
 #: ``equilibrium`` codes of a case: one equilibrium, none (the unilateral joint's
@@ -82,18 +80,19 @@ def _linear_parts(geom):
 
 
 @njit(cache=True, _nrt=False)
-def _row(geom, lin, lanes, act, max_iter, reference, t, q, rot, g, jac, perm, dx, keep):
-    """One activation row: (status, equilibrium code).  The spring: one solve, code
-    :data:`EQ_ONE`.  The unilateral joint: the active-set solve, every contact set in
-    turn, the consistent solutions counted (:func:`~.forces._contact_consistent`); the
-    first is left in ``(t, q, rot)`` and ``geom`` holds its set (for the reported
-    forces).  A set whose Newton fails, or turns past MAX_ROTATION, has no equilibrium.
-    ``keep`` (7,) is scratch.  Status: Newton's steps, or -1 (spring only) if failed."""
-    if lin.shape[0] == 1:
-        return _case(geom, lin[0], lanes, act, max_iter, reference, t, q, rot, g, jac, perm,
-                     dx), EQ_ONE
+def _row(geom, nsets, act, max_iter, t, q, rot, g, jac, dx, keep):
+    """One activation row by plain Newton
+    (:func:`~jawlab.solvers.kernel.reference._newton_reference`): (status, equilibrium
+    code).  The spring (``nsets`` 1): one solve, code :data:`EQ_ONE`.  The unilateral
+    joint: the active-set solve, every contact set in turn, the consistent solutions
+    counted (:func:`~.forces._contact_consistent`); the first is left in ``(t, q, rot)``
+    and ``geom`` holds its set (for the reported forces).  A set whose Newton fails, or
+    turns past MAX_ROTATION, has no equilibrium.  ``keep`` (7,) is scratch.  Status:
+    Newton's steps, or -1 (spring only) if failed."""
+    if nsets == 1:
+        return _newton_reference(geom, act, max_iter, t, q, rot, g, jac, dx), EQ_ONE
     found, chosen, steps = 0, -1, 0
-    for c in range(lin.shape[0]):
+    for c in range(nsets):
         _set_contact(geom, c)
         # Plain Newton (the exact Jacobian at every step): a set with a free joint may
         # have far roots whose basins the fast path's chord steps cross differently, and
@@ -126,26 +125,46 @@ def _row(geom, lin, lanes, act, max_iter, reference, t, q, rot, g, jac, perm, dx
 
 
 @njit(cache=True)
-def _solve_set(p, activation, max_iter, reference, food, tmj_l, tmj_r, trans, rotv, status,
-               eq):
-    """All activation rows of one parameter set; outputs are this set's (n, 3) rows."""
+def _set_scratch(p):
+    """One parameter set's geometry, linear parts and per-row scratch: ``(geom, lin, t, q,
+    rot, g, jac, dx, keep, S, P, a6, perm6, act)``.  Per-row data go through this set's
+    own scratch rather than views of the shared arrays, whose reference counts every
+    thread would otherwise update per row."""
     geom = np.empty(_N_GEOM)
     _expand(p, geom)
     lin = _linear_parts(geom)
-    keep = np.empty(7)
-    lanes = np.empty(_N_LANES)
-    _lanes_init(geom, lanes)
-    t, q, rot = np.empty(3), np.empty(4), np.empty(9)
-    g, jac, dx = np.empty(6), np.empty((6, 7)), np.empty(6)
-    perm = np.empty(6, dtype=np.int64)
-    # Per-case rows go through this set's own scratch rather than views of the shared
-    # arrays, whose reference counts every thread would otherwise update per case.
-    act, out = np.empty(N_ACTUATORS), np.empty(3)
+    return (geom, lin, np.empty(3), np.empty(4), np.empty(9), np.empty(6), np.empty((6, 7)),
+            np.empty(6), np.empty(7), np.empty(N_BLOCK), np.empty(N_BLOCK_INT, dtype=np.int64),
+            np.empty((6, 7)), np.empty(6, dtype=np.int64), np.empty(N_ACTUATORS))
+
+
+@njit(cache=True, _nrt=False)
+def _solve_row(activation, j, geom, lin, reference, max_iter, t, q, rot, g, jac, dx, keep, S,
+               P, a6, perm6, act):
+    """Row ``j`` of one set (rows visited in order): its (status, equilibrium code), its
+    pose left in ``(t, q, rot)``.  The paper's spring by the fast path, :data:`W` rows
+    at a time as SIMD lanes (:mod:`~jawlab.solvers.kernel.block`: the block starting at
+    ``j`` is solved when ``j % W == 0``); the reference Newton and the unilateral joint's
+    active sets row by row (:func:`_row`)."""
+    if lin.shape[0] == 1 and not reference:
+        if j % W == 0:
+            _load_block(activation, j, S)
+            _newton_block(geom, lin[0], S, P, max_iter, a6, perm6, act)
+        return _lane_pose(S, P, j % W, t, q, rot), EQ_ONE
+    for k in range(N_ACTUATORS):
+        act[k] = activation[j, k]
+    return _row(geom, lin.shape[0], act, max_iter, t, q, rot, g, jac, dx, keep)
+
+
+@njit(cache=True)
+def _solve_set(p, activation, max_iter, reference, food, tmj_l, tmj_r, trans, rotv, status,
+               eq):
+    """All activation rows of one parameter set; outputs are this set's (n, 3) rows."""
+    geom, lin, t, q, rot, g, jac, dx, keep, S, P, a6, perm6, act = _set_scratch(p)
+    out = np.empty(3)
     for j in range(activation.shape[0]):
-        for k in range(N_ACTUATORS):
-            act[k] = activation[j, k]
-        status[j], eq[j] = _row(geom, lin, lanes, act, max_iter, reference, t, q, rot, g, jac,
-                                perm, dx, keep)
+        status[j], eq[j] = _solve_row(activation, j, geom, lin, reference, max_iter, t, q, rot,
+                                      g, jac, dx, keep, S, P, a6, perm6, act)
         _spring_force(geom, t, rot, _BITE_POINT, out)
         for i in range(3):
             food[j, i] = out[i]
@@ -180,15 +199,7 @@ def _peaks_set(p, activation, max_iter, reference, dir_axis, dir_sign, peaks, ex
     check at every equilibrium, computed here so that no (n, 3) array is ever formed;
     then the number of rows with no equilibrium (left out of the peaks) and with several
     (the unilateral joint's; their first contact set's forces are in the peaks)."""
-    geom = np.empty(_N_GEOM)
-    _expand(p, geom)
-    lin = _linear_parts(geom)
-    keep = np.empty(7)
-    lanes = np.empty(_N_LANES)
-    _lanes_init(geom, lanes)
-    t, q, rot = np.empty(3), np.empty(4), np.empty(9)
-    g, jac, dx = np.empty(6), np.empty((6, 7)), np.empty(6)
-    perm = np.empty(6, dtype=np.int64)
+    geom, lin, t, q, rot, g, jac, dx, keep, S, P, a6, perm6, act = _set_scratch(p)
     force, rotv = np.empty(3), np.empty(3)
     points = (_BITE_POINT, _CONDYLE_LEFT, _CONDYLE_RIGHT)  # LOCATIONS order
     # Each point's spring stiffness (geometry order: left TMJ, right TMJ, food).
@@ -198,12 +209,9 @@ def _peaks_set(p, activation, max_iter, reference, dir_axis, dir_sign, peaks, ex
             peaks[loc, d] = -np.inf
     ext[0], ext[1], ext[2], ext[3], ext[4] = 0.0, 0.0, 0.0, 0.0, 0.0
     failures, first = 0, -1
-    act = np.empty(N_ACTUATORS)  # this set's copy of the row (see _solve_set)
     for j in range(activation.shape[0]):
-        for k in range(N_ACTUATORS):
-            act[k] = activation[j, k]
-        it, code = _row(geom, lin, lanes, act, max_iter, reference, t, q, rot, g, jac, perm,
-                        dx, keep)
+        it, code = _solve_row(activation, j, geom, lin, reference, max_iter, t, q, rot, g, jac,
+                              dx, keep, S, P, a6, perm6, act)
         if it < 0:
             failures += 1
             if first < 0:

@@ -1,25 +1,25 @@
-"""The fast algorithm, what the API runs: a linear prediction, then Newton and chord
-steps with an LU factorisation that needs no row exchanges.
+"""The fast algorithm, what the API runs for the paper's spring: a linear prediction,
+then Newton and chord steps with an LU factorisation that needs no row exchanges.
+This module holds its per-set parts; :mod:`jawlab.solvers.kernel.block` runs it, many
+patterns at once.
 
-Algorithm (fast path, :func:`_newton`)
---------------------------------------
+Algorithm (fast path, :func:`~jawlab.solvers.kernel.block._newton_block`)
+---------------------------------------------------------------------------
 Every case starts from the unloaded pose.  There every muscle's wrench and
 stiffness are proportional to its activation (its direction and length do not
 depend on it) and the springs are at rest, so the wrench and the exact Jacobian at
 the unloaded pose are ``g0 + sum_k a_k G_k`` and ``J0 + sum_k a_k M_k``: nine parts
 computed once per parameter set (:func:`_linearise`) and weighted by each
-activation row.  The first step, the linear prediction, is therefore the same
-Newton step as before without evaluating the model.  The second is a Newton step
-with the exact Jacobian at the prediction; further steps are chord steps that reuse
-its LU factorisation, evaluating only the wrench, for as long as each shrinks the
-step at least :data:`_CHORD_RATIO`-fold, and take a fresh exact Jacobian where one
-does not.  The rotation is updated by ``q <- normalise(q + (0, dtheta/2) q)``, a
-rotation by ``dtheta`` to first order, which is all Newton's method needs.  The
-wrench and Jacobian evaluations are those of :mod:`jawlab.solvers.kernel.lanes`; the
-activation-weighted sum of the linear parts is likewise one branch-free map
-(:func:`_assemble`).  The Jacobian is close to negative definite, so it is factorised
-without row exchanges (:func:`_lu6_fast`) unless a pivot comes out non-negative or
-small, when the matrix is rebuilt and factorised with partial pivoting.
+activation row (:func:`_assemble`).  The first step, the linear prediction, is
+therefore the same Newton step as before without evaluating the model.  The second is
+a Newton step with the exact Jacobian at the prediction; further steps are chord steps
+that reuse its LU factorisation, evaluating only the wrench, for as long as each
+shrinks the step at least :data:`_CHORD_RATIO`-fold, and take a fresh exact Jacobian
+where one does not.  The rotation is updated by ``q <- normalise(q + (0, dtheta/2)
+q)``, a rotation by ``dtheta`` to first order, which is all Newton's method needs.  The
+Jacobian is close to negative definite, so it is factorised without row exchanges
+unless a pivot comes out non-negative or smaller than :data:`_PIVOT_KEEP` of its
+diagonal entry, when it is factorised with partial pivoting (:func:`_lu6`).
 
 The result is exact in the same sense as plain Newton's: the Jacobian only steers
 the iteration, while convergence is still judged on the true net wrench (force
@@ -36,11 +36,8 @@ from __future__ import annotations
 import numpy as np
 
 from jawlab.solvers.kernel._jit import _FAST, njit
-from jawlab.solvers.kernel.convergence import _COS_HALF_MAX, STEP_TOL, _settled
 from jawlab.solvers.kernel.forces import _add_point, _wrench
-from jawlab.solvers.kernel.lanes import _lanes_act, _wrench_jac, _wrench_only
 from jawlab.solvers.kernel.layout import _G_COM, _G_FORCE, _G_ORIGIN, _G_R0, N_ACTUATORS
-from jawlab.solvers.kernel.pose import _quat_to_mat, _retract
 
 _N_LIN = 1 + N_ACTUATORS  # idle part, then one part per muscle at unit activation
 
@@ -93,34 +90,9 @@ def _linearise(geom, lin):
             lin[1 + k, i, 6] = g[i]
 
 
-#: A pivot of the unpivoted elimination is kept if negative and at least this
-#: fraction of its column's diagonal entry before elimination.
+#: A pivot of the elimination without row exchanges is kept if negative and at least
+#: this fraction of its column's diagonal entry before elimination.
 _PIVOT_KEEP = 1e-3
-
-
-@njit(cache=True, fastmath=_FAST, _nrt=False)
-def _lu6_fast(a, perm):
-    """:func:`_lu6` without pivoting, for a matrix close to negative definite as the
-    Jacobian is (elimination then needs no row exchanges).  False, with ``a``
-    spoilt, unless every pivot is negative and at least :data:`_PIVOT_KEEP` times
-    its diagonal entry before elimination (no small pivot, nothing non-finite): the
-    caller then rebuilds ``a`` and factorises with :func:`_lu6`.  Uses ``a[:, 6]``
-    as scratch."""
-    for i in range(6):
-        perm[i] = i
-        a[i, 6] = _PIVOT_KEEP * a[i, i]
-    ok = True
-    for c in range(6):
-        piv = a[c, c]
-        ok = ok & (piv < a[c, 6]) & (a[c, 6] < 0.0) & (piv > -np.inf)  # no branches
-        inv = 1.0 / piv
-        a[c, c] = inv
-        for i in range(c + 1, 6):
-            factor = a[i, c] * inv
-            a[i, c] = factor
-            for j in range(c + 1, 6):
-                a[i, j] -= factor * a[c, j]
-    return ok
 
 
 @njit(cache=True, fastmath=_FAST, _nrt=False)
@@ -153,25 +125,6 @@ def _lu6(a, perm):
 
 
 @njit(cache=True, fastmath=_FAST, _nrt=False)
-def _lu_step(a, perm, g, dx):
-    """``dx = -J^-1 g`` with ``J`` factorised by :func:`_lu6`; returns max |dx|
-    (``inf`` or NaN if not finite)."""
-    for i in range(6):
-        acc = -g[perm[i]]
-        for j in range(i):
-            acc -= a[i, j] * dx[j]
-        dx[i] = acc
-    step = 0.0
-    for i in range(5, -1, -1):
-        acc = dx[i]
-        for j in range(i + 1, 6):
-            acc -= a[i, j] * dx[j]
-        dx[i] = acc * a[i, i]
-        step = max(step, abs(dx[i]))
-    return step if step == step else np.inf
-
-
-@njit(cache=True, fastmath=_FAST, _nrt=False)
 def _assemble(lin, act, flat):
     """``flat = lin[0] + sum_k act[k] lin[1 + k]``, term by term in muscle order, as
     one branch-free map over the 42 entries (an idle muscle adds an exact zero)."""
@@ -181,64 +134,3 @@ def _assemble(lin, act, flat):
         flat[i] = (((((((lin[0, i] + a0 * lin[1, i]) + a1 * lin[2, i]) + a2 * lin[3, i])
                       + a3 * lin[4, i]) + a4 * lin[5, i]) + a5 * lin[6, i]) + a6 * lin[7, i]
                    ) + a7 * lin[8, i]
-
-
-@njit(cache=True, _nrt=False)
-def _newton(geom, lin, lanes, act, max_iter, t, q, rot, g, lu, perm, dx):
-    """Equilibrium pose ``(t, q)`` from the unloaded pose; ``rot`` holds R(q) on return.
-
-    ``lin`` is this set's :func:`_linearise` (flattened to (9, 42)).  The first step
-    is the linear solution at the unloaded pose, assembled from ``lin``; the second a
-    Newton step with the exact Jacobian; then chord steps reuse that factorisation
-    while each shrinks the step at least :data:`_CHORD_RATIO`-fold, and a fresh
-    Jacobian is taken where one does not.  Returns the number of steps taken, or -1
-    if not converged within ``max_iter`` steps (or a Jacobian became singular or not
-    finite, or the root is turned over past :data:`MAX_ROTATION`).  Converged means
-    the net wrench is below tolerance, or the last step was below :data:`STEP_TOL`
-    (both in :mod:`~jawlab.solvers.kernel.convergence`).
-    """
-    for i in range(3):
-        t[i] = 0.0
-    q[0], q[1], q[2], q[3] = 1.0, 0.0, 0.0, 0.0
-    _quat_to_mat(q, rot)
-    # J(0, a) | g(0, a) as the per-set linear parts weighted by the activations
-    _assemble(lin, act, lu.reshape(42))
-    for i in range(6):
-        g[i] = lu[i, 6]
-    if _settled(g):
-        return 0
-    _lanes_act(lanes, act)
-    refresh = False
-    step = np.inf
-    for it in range(max_iter):
-        if it > 0:
-            if refresh:
-                _wrench_jac(geom, lanes, t, rot, g, lu)
-            else:
-                _wrench_only(geom, lanes, t, rot, g)
-            if _settled(g):
-                return it if abs(q[0]) >= _COS_HALF_MAX else -1
-        # J(0, a) is exact at the unloaded pose: factorise it for the first step
-        if (it == 0 or refresh) and not _lu6_fast(lu, perm):
-            # a pivot unfit for elimination without row exchanges: rebuild, pivot
-            if it == 0:
-                _assemble(lin, act, lu.reshape(42))
-            else:
-                _wrench_jac(geom, lanes, t, rot, g, lu)
-            if not _lu6(lu, perm):
-                return -1
-        new_step = _lu_step(lu, perm, g, dx)
-        if not new_step < np.inf:
-            return -1
-        t[0] += dx[0]
-        t[1] += dx[1]
-        t[2] += dx[2]
-        _retract(q, dx[3], dx[4], dx[5])
-        _quat_to_mat(q, rot)
-        if new_step < STEP_TOL:
-            return it + 1 if abs(q[0]) >= _COS_HALF_MAX else -1
-        # the exact Jacobian after the linear step; after that only where the chord
-        # iteration (reusing the last factorisation) stops contracting fast
-        refresh = it == 0 or new_step > _CHORD_RATIO * step
-        step = new_step
-    return -1

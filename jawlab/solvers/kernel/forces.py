@@ -1,7 +1,7 @@
 """The forces on the mandible and their Jacobian, the physics every path of the kernel
 shares (the reference Newton, the tangent steps of MuJoCo's static solver, and the
-linear parts of the fast path; :mod:`jawlab.solvers.kernel.lanes` writes the same
-terms out for the fast path's muscles).
+linear parts of the fast path; :mod:`jawlab.solvers.kernel.block` writes the same
+terms out for the fast path, patterns as lanes).
 
 Physics (identical to :mod:`jawlab.model.mjcf` and :mod:`jawlab.solvers.balance`)
 --------------------------------------------------------------------
@@ -37,14 +37,15 @@ A point force is its force on the mandible at the current pose and its stiffness
 ``A = alpha (I - u u^T)`` (``u = 0`` isotropic; a stiffness along a normal ``n`` only,
 ``K n n^T``, is two such terms, ``alpha = K, u = 0`` and ``alpha = -K, u = n``).  The
 muscles' law is written out where it is used (here in :func:`_wrench`, and in
-:mod:`~jawlab.solvers.kernel.lanes` and :mod:`~jawlab.solvers.kernel.fast` for the fast
+:mod:`~jawlab.solvers.kernel.block` and :mod:`~jawlab.solvers.kernel.fast` for the fast
 path).  The springs' law (the two TMJs and the food) is one function,
 :func:`_spring_law_py`, which every path calls: :func:`_wrench` (the reference Newton,
-MuJoCo's tangent steps, the fast path's linear parts), :func:`_spring_kinematics`
-(the fast path) and :func:`_spring_force` (the reported forces).  A joint model is a new
+MuJoCo's tangent steps, the fast path's linear parts),
+:func:`jawlab.solvers.kernel.block._block_springs` (the fast path) and
+:func:`_spring_force` (the reported forces).  A joint model is a new
 body for that function, plus, if its stiffness is not isotropic, its ``A`` in the two
-Jacobians that take the law's ``alpha`` (:func:`_wrench`, and the springs' loop of
-:func:`jawlab.solvers.kernel.lanes._wrench_jac`); :func:`jawlab.solvers.kernel.fast._linearise`
+Jacobians that take the law's ``alpha`` (:func:`_wrench`, and
+:func:`jawlab.solvers.kernel.block._block_springs`); :func:`jawlab.solvers.kernel.fast._linearise`
 assumes the springs at rest exert no force at the unloaded pose.
 """
 
@@ -186,18 +187,6 @@ def _wrench(geom, act, t, rot, g, jac, want_jac):
         for i in range(3):
             for j in range(3):
                 jac[3 + i, j] = jac[j, 3 + i]
-
-
-@njit(cache=True, fastmath=_FAST, _nrt=False)
-def _spring_kinematics(geom, k, tx, ty, tz, rot):
-    """Lever arm and force of spring point ``k`` (a condyle or the bite point)."""
-    b = _G_R0 + 3 * k
-    x0, y0, z0 = geom[b], geom[b + 1], geom[b + 2]
-    rx = rot[0] * x0 + rot[1] * y0 + rot[2] * z0
-    ry = rot[3] * x0 + rot[4] * y0 + rot[5] * z0
-    rz = rot[6] * x0 + rot[7] * y0 + rot[8] * z0
-    fx, fy, fz, stiff = _spring_law_fast(geom, k, tx + rx - x0, ty + ry - y0, tz + rz - z0)
-    return rx, ry, rz, fx, fy, fz, stiff
 
 
 @njit(cache=True, _nrt=False)
