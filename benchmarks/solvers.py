@@ -1,8 +1,13 @@
-"""Equilibria per second: naive stepping vs the batched dynamic solver vs the static solver.
+"""Equilibria per second: naive stepping vs the batched dynamic solver vs the static solver,
+and the compiled kernel's fast path beside its previous algorithm.
 
-Run: ``make bench`` or ``.venv/bin/python benchmarks/solvers.py``.  Prints figures
-measured in this one run; targets (2-core machine): static <= 40 us and dynamic
-<= 200 us per equilibrium per core, both >= 100x faster than naive.  The batched
+Run: ``make bench`` or ``.venv/bin/python benchmarks/solvers.py [--kernel-sets N]``.
+Prints figures measured in this one run; targets (2-core machine): static <= 40 us and
+dynamic <= 200 us per equilibrium per core, both >= 100x faster than naive.  The kernel
+rows solve ``N`` perturbed parameter sets (Sobol' rows of the paper's inputs) x 256
+patterns at M1 by the fast path (patterns as SIMD lanes) and by plain Newton (an exact
+Jacobian at every step, the algorithm before the fast path), both as CPU time per
+equilibrium (user + system of every thread over equilibria), and their ratio.  The batched
 rows are the best of five repeats on warm models; the one-off cost of preparing a
 model (compiling it, and for the dynamic solver measuring its stiffness and
 choosing its damping and step) is printed separately, with what it adds per
@@ -11,6 +16,8 @@ equilibrium when a model serves 256 patterns.
 
 from __future__ import annotations
 
+import argparse
+import os
 import time
 
 import mujoco
@@ -63,7 +70,36 @@ def timed(fn, *args, repeat: int = 3, **kwargs) -> float:
     return best
 
 
+def kernel_rows(params, activation: np.ndarray, sets: int, repeat: int = 3) -> list[tuple]:
+    """(name, CPU s per equilibrium) of the kernel's fast path and of plain Newton, on the
+    same batch: ``sets`` Sobol' rows of the paper's inputs at M1 x the patterns."""
+    from jawlab.experiments import global_sensitivity as gsa
+    from jawlab.solvers import kernel
+
+    X = gsa.sample("sobol", gsa.problem(), n=max(1, sets // 31 + 1), seed=1)[:sets]
+    packed = gsa.pack_samples(params, "M1", X)
+    n = len(packed) * len(activation)
+    rows = []
+    for name, fn in (("kernel, fast path (lanes)", kernel.peak_forces),
+                     ("kernel, plain Newton", kernel._solve_reference)):
+        fn(packed[:2], activation)  # compiled, or loaded from numba's cache
+        best = np.inf
+        for _ in range(repeat):
+            t = os.times()
+            fn(packed, activation)
+            t2 = os.times()
+            best = min(best, (t2.user - t.user) + (t2.system - t.system))
+        rows.append((name, best / n))
+    return rows
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--kernel-sets", type=int, default=512, metavar="N",
+                        help="parameter sets of the kernel rows (default 512)")
+    args = parser.parse_args()
+    if args.kernel_sets < 1:
+        parser.error("--kernel-sets must be at least 1")
     params = default_params()
     cores = default_threads()
     a = activations()
@@ -105,6 +141,12 @@ def main() -> None:
           f"{t_static_setup * 1e3:.1f} ms (+{t_static_setup / per * 1e6:.0f} us/eq over {per}); "
           f"dynamic copy incl. stiffness and schedule {t_dynamic_setup * 1e3:.1f} ms "
           f"(+{t_dynamic_setup / per * 1e6:.0f} us/eq)")
+    kernel = kernel_rows(params, a, args.kernel_sets)
+    print(f"compiled kernel, {args.kernel_sets} parameter sets x {len(a)} patterns at M1, "
+          f"CPU time per equilibrium (load average {os.getloadavg()[0]:.2f}):")
+    for name, cpu in kernel:
+        print(f"  {name:<28}{cpu * 1e6:>8.3f} us/eq/core")
+    print(f"  plain Newton / fast path: {kernel[1][1] / kernel[0][1]:.2f}x")
 
 
 if __name__ == "__main__":

@@ -229,6 +229,21 @@ def test_report_writes_only_when_asked_and_says_how_far(tmp_path, monkeypatch):
     assert execution.progress_line(path) == "tooth sweep (chunks), 4 of 4 done"
 
 
+def test_progress_lines_name_their_units_in_the_plural(tmp_path, monkeypatch):
+    """The line of a step counted in teeth says "teeth" (it said "tooths")."""
+    from jawlab.experiments.execute import _progress
+
+    path = tmp_path / "p.json"
+    monkeypatch.setenv(progress.PROGRESS_ENV, str(path))
+    monkeypatch.setattr(progress, "_steps", {})
+    monkeypatch.setattr(progress, "_written", {})
+    for unit, plural in (("tooth", "teeth"), ("set", "sets")):
+        with _progress(2, "recruited bites", True, unit=unit) as bar:
+            bar.update()
+            bar.update()
+        assert execution.progress_line(path) == f"recruited bites ({plural}), 2 of 2 done"
+
+
 def test_progress_printer_prints_a_line_per_chapter_every_interval(tmp_path):
     with execution.ProgressPrinter("jawlab", io.StringIO(), every=15.0, poll=3600) as printer:
         _printer_lines(printer)

@@ -78,11 +78,15 @@ _WATCH_INTERVAL = 0.5  # seconds between a worker's checks that its parent is al
 
 from jawlab.errors import ExecutionError  # noqa: E402  (re-exported)
 
+#: Units whose plural is not the singular and an "s" (the book's progress lines).
+_PLURALS = {"tooth": "teeth"}
+
 
 def _progress(total: int, desc: str, quiet: bool, unit: str = "chunk"):
     bar = tqdm(total=total, desc=desc, unit=unit, disable=quiet or not sys.stderr.isatty(),
                leave=False, dynamic_ncols=True)
-    return progress.tracked(bar, f"{desc or 'computing'} ({unit}s)", total)  # for the book's build
+    units = _PLURALS.get(unit, f"{unit}s")
+    return progress.tracked(bar, f"{desc or 'computing'} ({units})", total)  # for the book's build
 
 
 def _mp_context():

@@ -38,7 +38,7 @@ def _largest_change(demo, case: str, locations, factor: float | None = None) -> 
     return float(sub.change_N.abs().max()) if len(sub) else float("nan")
 
 
-def discussion_numbers(*, ours, printed, rows, demo, demo_paper, ratio, robust, peaks, is_paper
+def discussion_numbers(*, ours, printed, rows, demo, demo_paper, ratio, peaks, is_paper
                        ) -> dict[str, Any]:
     """The discussion page's numbers and verdicts, by glue name.
 
@@ -46,8 +46,8 @@ def discussion_numbers(*, ours, printed, rows, demo, demo_paper, ratio, robust, 
     :func:`jawlab.paper.scorecard.stiffness_rows`; ``demo``: :func:`~jawlab.experiments.
     stiffness.stiffness_demo` of this build and ``demo_paper`` the same with the paper's
     parameters (the same frame when ``is_paper``); ``ratio``: its
-    :func:`~jawlab.experiments.stiffness.ratio_difference` (N per location); ``robust``:
-    :func:`~jawlab.paper.scorecard.robustness`; ``peaks``: this build's sweep.
+    :func:`~jawlab.experiments.stiffness.ratio_difference` (N per location); ``peaks``:
+    this build's sweep.
     """
     scaling = _scaling_numbers(demo)
     return {**_table4_numbers(ours, printed), **_stiffness_rows_numbers(rows), **scaling,
