@@ -26,14 +26,12 @@ venv: $(STAMP)
 
 # --no-deps: the lock is the whole environment for each Python, markers included (labmaze,
 # which dm-control lists but jawlab never imports, has no wheel for 3.13 and is left out there).
-# --no-compile: byte-compiling all of site-packages took half of the install's 77 s; Python
-# compiles (and caches) the modules jawlab imports the first time they are imported.
 $(STAMP): environment.lock pyproject.toml
 	@old=$$($(PY) -c 'import sys; print("%d.%d" % sys.version_info[:2])' 2>/dev/null); \
 	if [ -n "$$old" ] && [ "$$old" != "$(PYVER)" ]; then \
 	  echo "$(VENV) was made with Python $$old: recreating it with $(PYTHON) (Python $(PYVER))"; fi
 	$(PYTHON) -m venv --clear $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check --no-compile --require-hashes --no-deps -r environment.lock
+	$(PY) -m pip install --quiet --disable-pip-version-check --require-hashes --no-deps -r environment.lock
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
