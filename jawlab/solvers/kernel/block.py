@@ -125,22 +125,32 @@ def _block_start(geom, lin, S, act, flat):
 
 
 @njit(**_VEC)
+def _lane_arm(S, v, x0, y0, z0):
+    """Lane ``v``'s lever arm ``r = R p0`` of the body point at unloaded offset ``p0``
+    from the centre of mass (m)."""
+    return (S[_B_R + v] * x0 + S[_B_R + W + v] * y0 + S[_B_R + 2 * W + v] * z0,
+            S[_B_R + 3 * W + v] * x0 + S[_B_R + 4 * W + v] * y0 + S[_B_R + 5 * W + v] * z0,
+            S[_B_R + 6 * W + v] * x0 + S[_B_R + 7 * W + v] * y0 + S[_B_R + 8 * W + v] * z0)
+
+
+@njit(**_VEC)
 def _block_wrench(geom, S, out):
     """Net wrench of every lane into ``S[out:out + 6W]``: the arithmetic of
     :func:`~jawlab.solvers.kernel.forces._wrench`'s physics, lane by lane."""
+    # The muscle's constants are read before the lanes' loop, not in it: LLVM cannot tell
+    # that the loop's stores into S leave geom alone, and reading geom in the loop keeps
+    # it from vectorising (1.45x slower, measured).  Hence the same opening in
+    # _block_wrench and _block_wrench_jac.
     c0, c1, c2 = geom[_G_COM], geom[_G_COM + 1], geom[_G_COM + 2]
     for k in range(N_ACTUATORS):
         x0, y0, z0 = geom[_G_R0 + 3 * k], geom[_G_R0 + 3 * k + 1], geom[_G_R0 + 3 * k + 2]
         ox, oy, oz = (geom[_G_ORIGIN + 3 * k], geom[_G_ORIGIN + 3 * k + 1],
                       geom[_G_ORIGIN + 3 * k + 2])
         for v in range(W):
-            cx, cy, cz = c0 + S[_B_T + v], c1 + S[_B_T + W + v], c2 + S[_B_T + 2 * W + v]
-            rx = S[_B_R + v] * x0 + S[_B_R + W + v] * y0 + S[_B_R + 2 * W + v] * z0
-            ry = S[_B_R + 3 * W + v] * x0 + S[_B_R + 4 * W + v] * y0 + S[_B_R + 5 * W + v] * z0
-            rz = S[_B_R + 6 * W + v] * x0 + S[_B_R + 7 * W + v] * y0 + S[_B_R + 8 * W + v] * z0
-            dx = ox - (cx + rx)
-            dy = oy - (cy + ry)
-            dz = oz - (cz + rz)
+            rx, ry, rz = _lane_arm(S, v, x0, y0, z0)
+            dx = ox - ((c0 + S[_B_T + v]) + rx)
+            dy = oy - ((c1 + S[_B_T + W + v]) + ry)
+            dz = oz - ((c2 + S[_B_T + 2 * W + v]) + rz)
             scale = S[_B_FORCE + k * W + v] / np.sqrt(dx * dx + dy * dy + dz * dz)
             px, py, pz = scale * dx, scale * dy, scale * dz
             b = _B_TERMS + k * W + v
@@ -181,9 +191,7 @@ def _block_springs(geom, S, out, want_jac):
         b = _G_R0 + 3 * k
         x0, y0, z0 = geom[b], geom[b + 1], geom[b + 2]
         for v in range(W):
-            rx = S[_B_R + v] * x0 + S[_B_R + W + v] * y0 + S[_B_R + 2 * W + v] * z0
-            ry = S[_B_R + 3 * W + v] * x0 + S[_B_R + 4 * W + v] * y0 + S[_B_R + 5 * W + v] * z0
-            rz = S[_B_R + 6 * W + v] * x0 + S[_B_R + 7 * W + v] * y0 + S[_B_R + 8 * W + v] * z0
+            rx, ry, rz = _lane_arm(S, v, x0, y0, z0)
             sx = S[_B_T + v] + rx - x0
             sy = S[_B_T + W + v] + ry - y0
             sz = S[_B_T + 2 * W + v] + rz - z0
@@ -224,19 +232,17 @@ def _block_wrench_jac(geom, S):
     """Net wrench (into ``S[_B_GJ]``) and Jacobian (into ``S[_B_JAC]``, columns 0-5) of
     every lane: the arithmetic of :func:`~jawlab.solvers.kernel.forces._wrench`'s
     physics as sums of a few outer products, lane by lane."""
+    # the muscle's constants before the lanes' loop, as in _block_wrench (which says why)
     c0, c1, c2 = geom[_G_COM], geom[_G_COM + 1], geom[_G_COM + 2]
     for k in range(N_ACTUATORS):
         x0, y0, z0 = geom[_G_R0 + 3 * k], geom[_G_R0 + 3 * k + 1], geom[_G_R0 + 3 * k + 2]
         ox, oy, oz = (geom[_G_ORIGIN + 3 * k], geom[_G_ORIGIN + 3 * k + 1],
                       geom[_G_ORIGIN + 3 * k + 2])
         for v in range(W):
-            cx, cy, cz = c0 + S[_B_T + v], c1 + S[_B_T + W + v], c2 + S[_B_T + 2 * W + v]
-            rx = S[_B_R + v] * x0 + S[_B_R + W + v] * y0 + S[_B_R + 2 * W + v] * z0
-            ry = S[_B_R + 3 * W + v] * x0 + S[_B_R + 4 * W + v] * y0 + S[_B_R + 5 * W + v] * z0
-            rz = S[_B_R + 6 * W + v] * x0 + S[_B_R + 7 * W + v] * y0 + S[_B_R + 8 * W + v] * z0
-            dx = ox - (cx + rx)
-            dy = oy - (cy + ry)
-            dz = oz - (cz + rz)
+            rx, ry, rz = _lane_arm(S, v, x0, y0, z0)
+            dx = ox - ((c0 + S[_B_T + v]) + rx)
+            dy = oy - ((c1 + S[_B_T + W + v]) + ry)
+            dz = oz - ((c2 + S[_B_T + 2 * W + v]) + rz)
             inv_length = 1.0 / np.sqrt(dx * dx + dy * dy + dz * dz)
             alpha = S[_B_FORCE + k * W + v] * inv_length  # force / length
             ux, uy, uz = dx * inv_length, dy * inv_length, dz * inv_length
