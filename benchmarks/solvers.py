@@ -1,5 +1,7 @@
-"""Equilibria per second: naive stepping vs the batched dynamic solver vs the static solver,
-and the compiled kernel's fast path beside its previous algorithm.
+"""Equilibria per second: the MuJoCo solvers against naive stepping, the kernel against plain Newton.
+
+The batched dynamic and static solvers against naive stepping, and the compiled kernel's
+fast path beside the algorithm before it.
 
 Run: ``make bench`` or ``.venv/bin/python benchmarks/solvers.py [--kernel-sets N]``.
 Prints figures measured in this one run; targets (2-core machine): static <= 40 us and
@@ -76,7 +78,11 @@ def kernel_rows(params, activation: np.ndarray, sets: int, repeat: int = 3) -> l
     from jawlab.experiments import global_sensitivity as gsa
     from jawlab.solvers import kernel
 
-    X = gsa.sample("sobol", gsa.problem(), n=max(1, sets // 31 + 1), seed=1)[:sets]
+    spec = gsa.problem()
+    n = 2  # Saltelli's design has N (D + 2) rows, N a power of two
+    while n * (spec["num_vars"] + 2) < sets:
+        n *= 2
+    X = gsa.sample("sobol", spec, n=n, seed=1)[:sets]
     packed = gsa.pack_samples(params, "M1", X)
     n = len(packed) * len(activation)
     rows = []
