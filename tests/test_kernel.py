@@ -424,3 +424,43 @@ def test_the_compiled_cache_is_stamped_with_every_source_it_compiles(tmp_path):
     forces_copy = tmp_path / "forces.py"
     forces_copy.write_text(forces_copy.read_text("utf-8") + "\n# edited\n", "utf-8")
     assert _jit._sources_stamp(tuple(copies)) != _jit.SOURCES_STAMP
+
+
+_BITS_SCRIPT = """
+import sys, numpy as np
+from jawlab.experiments import global_sensitivity as gsa
+from jawlab.model.params import default_params
+from jawlab.model.patterns import activations
+from jawlab.solvers.kernel import batch
+X = gsa.sample("sobol", gsa.problem(), n=2, seed=1)
+out = []
+for tooth in ("I1", "M1"):
+    packed = gsa.pack_samples(default_params(), tooth, X)
+    peaks, ext, failures = batch.peak_forces_checked(packed, activations())
+    eq = batch.solve_equilibria(packed[:4], activations())
+    out += [peaks.ravel(), ext.ravel(), failures.astype(float)]
+    out += [np.asarray(eq[k], dtype=float).ravel() for k in sorted(eq)]
+np.save(sys.argv[1], np.concatenate(out))
+"""
+
+
+@pytest.mark.slow
+def test_compiled_and_cached_kernels_give_the_same_bits(tmp_path):
+    """The kernel compiled in this process and the kernel numba loads from its cache give
+    the same bits.  They can differ: fused multiply-adds are allowed in the fast path, and
+    one restructured loop (the muscles' sums as one flat loop) gave a cached kernel
+    that rounded differently, 1e-12 N, from the kernel compiled in the process that wrote
+    the cache.  A fresh cache folder: the first run compiles, the second loads."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    runs = []
+    for name in ("compiled", "cached"):
+        path = tmp_path / f"{name}.npy"
+        subprocess.run([sys.executable, "-c", _BITS_SCRIPT, str(path)], env=env, check=True,
+                       timeout=600)
+        runs.append(np.load(path))
+    assert any((tmp_path / "cache").rglob("*.nbc"))  # the second run had a cache to load
+    assert np.array_equal(runs[0], runs[1], equal_nan=True)

@@ -367,22 +367,37 @@ def _block_lu_step(S, P):
     else:
         for i in range(6 * W):
             S[_B_DX + i] = -S[_B_G + i]
-    for i in range(6):
-        for v in range(W):
-            acc = S[_B_DX + i * W + v]
-            for j in range(i):
-                acc -= S[_B_FAC + (7 * i + j) * W + v] * S[_B_DX + j * W + v]
-            S[_B_DX + i * W + v] = acc
+    # Both substitutions written out, one lane per iteration of a single loop (with
+    # loops over the rows inside the lanes' loop, LLVM left them scalar: 2.3x slower).
+    # Each lane's operations are the per-pattern loops' in their order: row j = 0, 1, ..
+    # forward, j = i + 1 .. 5 back, the max-norm from row 5 down.
     for v in range(W):
-        S[_B_NEW + v] = 0.0
-    for i in range(5, -1, -1):
-        for v in range(W):
-            acc = S[_B_DX + i * W + v]
-            for j in range(i + 1, 6):
-                acc -= S[_B_FAC + (7 * i + j) * W + v] * S[_B_DX + j * W + v]
-            x = acc * S[_B_FAC + 8 * i * W + v]
-            S[_B_DX + i * W + v] = x
-            S[_B_NEW + v] = max(S[_B_NEW + v], abs(x))
+        d, f = _B_DX + v, _B_FAC + v  # entry (r, c) of the factors at f + (7 r + c) W
+        y0 = S[d]
+        y1 = S[d + 1 * W] - S[f + 7 * W] * y0
+        y2 = (S[d + 2 * W] - S[f + 14 * W] * y0) - S[f + 15 * W] * y1
+        y3 = ((S[d + 3 * W] - S[f + 21 * W] * y0) - S[f + 22 * W] * y1) - S[f + 23 * W] * y2
+        y4 = (((S[d + 4 * W] - S[f + 28 * W] * y0) - S[f + 29 * W] * y1) - S[f + 30 * W] * y2) - S[f + 31 * W] * y3
+        y5 = ((((S[d + 5 * W] - S[f + 35 * W] * y0) - S[f + 36 * W] * y1) - S[f + 37 * W] * y2) - S[f + 38 * W] * y3) - S[f + 39 * W] * y4
+        x5 = y5 * S[f + 40 * W]
+        x4 = (y4 - S[f + 33 * W] * x5) * S[f + 32 * W]
+        x3 = ((y3 - S[f + 25 * W] * x4) - S[f + 26 * W] * x5) * S[f + 24 * W]
+        x2 = (((y2 - S[f + 17 * W] * x3) - S[f + 18 * W] * x4) - S[f + 19 * W] * x5) * S[f + 16 * W]
+        x1 = ((((y1 - S[f + 9 * W] * x2) - S[f + 10 * W] * x3) - S[f + 11 * W] * x4) - S[f + 12 * W] * x5) * S[f + 8 * W]
+        x0 = (((((y0 - S[f + 1 * W] * x1) - S[f + 2 * W] * x2) - S[f + 3 * W] * x3) - S[f + 4 * W] * x4) - S[f + 5 * W] * x5) * S[f + 0 * W]
+        S[d] = x0
+        S[d + 1 * W] = x1
+        S[d + 2 * W] = x2
+        S[d + 3 * W] = x3
+        S[d + 4 * W] = x4
+        S[d + 5 * W] = x5
+        new = max(0.0, abs(x5))
+        new = max(new, abs(x4))
+        new = max(new, abs(x3))
+        new = max(new, abs(x2))
+        new = max(new, abs(x1))
+        new = max(new, abs(x0))
+        S[_B_NEW + v] = new
     for v in range(W):
         step = S[_B_NEW + v]
         S[_B_NEW + v] = step if step == step else np.inf
