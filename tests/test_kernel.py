@@ -447,10 +447,10 @@ np.save(sys.argv[1], np.concatenate(out))
 @pytest.mark.slow
 def test_compiled_and_cached_kernels_give_the_same_bits(tmp_path):
     """The kernel compiled in this process and the kernel numba loads from its cache give
-    the same bits.  They can differ: fused multiply-adds are allowed in the fast path, and
-    one restructured loop (the muscles' sums as one flat loop) gave a cached kernel
-    that rounded differently, 1e-12 N, from the kernel compiled in the process that wrote
-    the cache.  A fresh cache folder: the first run compiles, the second loads."""
+    the same bits.  They did not while the fast path allowed fused multiply-adds: with the
+    muscles' sums restructured, the cached kernel rounded differently (1e-12 N) from the
+    kernel compiled in the process that wrote the cache (jawlab.solvers.kernel._jit).
+    A fresh cache folder: the first run compiles, the second loads."""
     import os
     import subprocess
     import sys

@@ -19,7 +19,7 @@ Forces, all through MuJoCo elements:
 The joint model (``tmj.model``): the paper's spring is the tendon above.  The unilateral
 joint (the spring only while the condyle presses into its fossa) has the same tendons,
 which jawlab's solvers hold engaged or slack contact set by contact set (see
-:func:`jawlab.solvers.kernel.forces._spring_law_py`); MuJoCo on its own would treat them
+:func:`jawlab.solvers.kernel.forces._spring_law`); MuJoCo on its own would treat them
 as two-sided springs, so the model carries the joint model and the fossa normal as a
 custom text ``jawlab_tmj_model`` for a reader of the exported file.
 """

@@ -4,7 +4,7 @@ Used to check the solvers independently: at a returned pose the muscle forces,
 the three springs and gravity must sum to zero force and zero moment.
 
 The joint model (``tmj.model``) is applied here as in the kernel
-(:func:`jawlab.solvers.kernel.forces._spring_law_py` states the law): the paper's
+(:func:`jawlab.solvers.kernel.forces._spring_law` states the law): the paper's
 isotropic spring, or the unilateral joint, the same spring while its condyle is pressed
 into the fossa (``s . n >= 0``, ``s`` the condyle's displacement, ``n`` the fossa normal
 from condyle into skull) and no force while it is pulled away.  :func:`active_set_equilibria`

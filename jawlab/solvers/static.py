@@ -366,7 +366,7 @@ def solve_static_many(
 def _solve_unilateral(jaws: Sequence[CompiledJaw], activation: np.ndarray,
                       options: StaticOptions, threads: int | None) -> list[Equilibria]:
     """The unilateral joint by active sets on MuJoCo's residual, as the kernel does
-    (:func:`jawlab.solvers.kernel.forces._spring_law_py` states the law): for each contact
+    (:func:`jawlab.solvers.kernel.forces._spring_law` states the law): for each contact
     set, Newton from rest with the free joints' tendons slack (no stiffness); a set's
     root is kept where consistent (engaged condyles pressed into their fossae, free ones
     on the free side within MAX_DISPLACEMENT, the mandible turned at most MAX_ROTATION).

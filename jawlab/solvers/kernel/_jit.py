@@ -24,14 +24,14 @@ from pathlib import Path
 import numba
 from numba.core import caching
 
-#: fused multiply-add only: no reassociation, NaN and inf kept
-_FAST = {"contract"}
-#: the maps over SIMD lanes (:mod:`jawlab.solvers.kernel.block`): numpy's error model, so
+#: The maps over SIMD lanes (:mod:`jawlab.solvers.kernel.block`): numpy's error model, so
 #: a division by zero is inf rather than a branch to raise (which would stop LLVM from
-#: vectorising the loop); with fused multiply-add (_VEC) or, where the per-pattern code
-#: had none (the quaternion's matrix), without (_VEC_EXACT)
-_VEC_EXACT = {"cache": True, "error_model": "numpy", "_nrt": False}
-_VEC = {**_VEC_EXACT, "fastmath": _FAST}
+#: vectorising the loop).  No function of the kernel allows fused multiply-adds (numba's
+#: ``fastmath={"contract"}``): which products LLVM fuses depends on how it has arranged
+#: the loop around them, so a restructured loop, or the same loop compiled in this
+#: process and loaded from numba's cache, rounded differently (by 1e-12 N, measured);
+#: without them every result is IEEE arithmetic in the order the source writes it.
+_VEC = {"cache": True, "error_model": "numpy", "_nrt": False}
 
 _HERE = Path(__file__).resolve().parent
 _JAWLAB = _HERE.parent.parent

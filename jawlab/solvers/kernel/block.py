@@ -31,10 +31,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from jawlab.solvers.kernel._jit import _VEC, _VEC_EXACT, njit
+from jawlab.solvers.kernel._jit import _VEC, njit
 from jawlab.solvers.kernel.convergence import _COS_HALF_MAX, FORCE_TOL, MOMENT_TOL, STEP_TOL
 from jawlab.solvers.kernel.fast import _CHORD_RATIO, _PIVOT_KEEP, _assemble, _lu6
-from jawlab.solvers.kernel.forces import _spring_law_fast
+from jawlab.solvers.kernel.forces import _spring_pull, _spring_stiffness
 from jawlab.solvers.kernel.layout import (
     _G_COM,
     _G_FORCE,
@@ -68,7 +68,7 @@ _B_LIVE = _B_FORCE + N_ACTUATORS * W  # 1.0 while the lane iterates
 _B_REFRESH = _B_LIVE + W  # 1.0: the lane takes a fresh Jacobian
 _B_OK = _B_REFRESH + W  # 1.0: the unpivoted factorisation held
 _N_TERMS = 41  # per-muscle terms of the Jacobian's evaluation (6 of them the wrench's)
-_B_TERMS = _B_OK + W  # (_N_TERMS, 8 muscles)
+_B_TERMS = _B_OK + W  # (8 muscles, _N_TERMS): muscle k's term r at k _N_TERMS W + r W
 _B_SUM = _B_TERMS + _N_TERMS * N_ACTUATORS * W  # (_N_TERMS) the terms summed, springs added
 N_BLOCK = _B_SUM + _N_TERMS * W
 #: The block's integer scratch: row order of each lane's factorisation (6), status (1),
@@ -77,7 +77,7 @@ _P_PERM, _P_STATUS, _P_PIVOTED = 0, 6 * W, 7 * W
 N_BLOCK_INT = 7 * W + 1
 
 
-@njit(**_VEC_EXACT)
+@njit(**_VEC)
 def _block_rot(S):
     """Rotation matrices of the lanes' quaternions (the arithmetic of
     :func:`~jawlab.solvers.kernel.pose._quat_to_mat`)."""
@@ -153,35 +153,37 @@ def _block_wrench(geom, S, out):
             dz = oz - ((c2 + S[_B_T + 2 * W + v]) + rz)
             scale = S[_B_FORCE + k * W + v] / np.sqrt(dx * dx + dy * dy + dz * dz)
             px, py, pz = scale * dx, scale * dy, scale * dz
-            b = _B_TERMS + k * W + v
+            b = _B_TERMS + k * (_N_TERMS * W) + v
             S[b] = px
-            S[b + 8 * W] = py
-            S[b + 16 * W] = pz
-            S[b + 24 * W] = ry * pz - rz * py
-            S[b + 32 * W] = rz * px - rx * pz
-            S[b + 40 * W] = rx * py - ry * px
+            S[b + W] = py
+            S[b + 2 * W] = pz
+            S[b + 3 * W] = ry * pz - rz * py
+            S[b + 4 * W] = rz * px - rx * pz
+            S[b + 5 * W] = rx * py - ry * px
     _block_sums(S, 6, out)
     _block_springs(geom, S, out, False)
 
 
 @njit(**_VEC)
 def _block_sums(S, rows, out):
-    """Rows ``0 .. rows - 1`` of the muscles' terms summed lane by lane in
-    a fixed tree (4 + 4, 2 + 2, 1 + 1), into ``S[out]``."""
-    for row in range(rows):
-        b = _B_TERMS + 8 * W * row
-        for v in range(W):
-            s0 = S[b + v] + S[b + 4 * W + v]
-            s1 = S[b + W + v] + S[b + 5 * W + v]
-            s2 = S[b + 2 * W + v] + S[b + 6 * W + v]
-            s3 = S[b + 3 * W + v] + S[b + 7 * W + v]
-            S[out + row * W + v] = (s0 + s2) + (s1 + s3)
+    """Terms ``0 .. rows - 1`` of the muscles summed lane by lane in a fixed tree
+    (4 + 4, 2 + 2, 1 + 1), into ``S[out]``: one flat loop over the (term, lane) entries,
+    each muscle's at a constant offset (with the terms' rows as a loop of their own,
+    LLVM left it scalar)."""
+    m = _N_TERMS * W  # one muscle's terms
+    t = _B_TERMS
+    for i in range(rows * W):
+        s0 = S[t + i] + S[t + 4 * m + i]
+        s1 = S[t + m + i] + S[t + 5 * m + i]
+        s2 = S[t + 2 * m + i] + S[t + 6 * m + i]
+        s3 = S[t + 3 * m + i] + S[t + 7 * m + i]
+        S[out + i] = (s0 + s2) + (s1 + s3)
 
 
 @njit(**_VEC)
 def _block_springs(geom, S, out, want_jac):
     """The weight and the three springs (their law:
-    :func:`~jawlab.solvers.kernel.forces._spring_law_py`) added to every lane's sums
+    :func:`~jawlab.solvers.kernel.forces._spring_law`) added to every lane's sums
     ``S[out]``: the wrench (rows 0-5) and, ``want_jac``, the Jacobian's terms (rows 6-40,
     :data:`_B_TERMS`' order)."""
     weight = geom[_G_WEIGHT]
@@ -190,12 +192,13 @@ def _block_springs(geom, S, out, want_jac):
     for k in range(N_ACTUATORS, _N_POINTS):
         b = _G_R0 + 3 * k
         x0, y0, z0 = geom[b], geom[b + 1], geom[b + 2]
+        spring = _spring_stiffness(geom, k)  # read before the lanes' loop (_block_wrench)
         for v in range(W):
             rx, ry, rz = _lane_arm(S, v, x0, y0, z0)
             sx = S[_B_T + v] + rx - x0
             sy = S[_B_T + W + v] + ry - y0
             sz = S[_B_T + 2 * W + v] + rz - z0
-            px, py, pz, stiff = _spring_law_fast(geom, k, sx, sy, sz)
+            px, py, pz, stiff = _spring_pull(spring, sx, sy, sz)
             o = out + v
             S[o] += px
             S[o + W] += py
@@ -251,48 +254,48 @@ def _block_wrench_jac(geom, S):
             aux, auy, auz = alpha * ux, alpha * uy, alpha * uz
             awx, awy, awz = alpha * wx, alpha * wy, alpha * wz
             arx_, ary_, arz_ = alpha * rx, alpha * ry, alpha * rz
-            b = _B_TERMS + k * W + v
-            S[b + 0 * W] = px
-            S[b + 8 * W] = py
-            S[b + 16 * W] = pz
-            S[b + 24 * W] = ry * pz - rz * py
-            S[b + 32 * W] = rz * px - rx * pz
-            S[b + 40 * W] = rx * py - ry * px
-            S[b + 48 * W] = alpha
-            S[b + 56 * W] = arx_
-            S[b + 64 * W] = ary_
-            S[b + 72 * W] = arz_
-            S[b + 80 * W] = aux * ux
-            S[b + 88 * W] = aux * uy
-            S[b + 96 * W] = aux * uz
-            S[b + 104 * W] = auy * uy
-            S[b + 112 * W] = auy * uz
-            S[b + 120 * W] = auz * uz
-            S[b + 128 * W] = aux * wx
-            S[b + 136 * W] = aux * wy
-            S[b + 144 * W] = aux * wz
-            S[b + 152 * W] = auy * wx
-            S[b + 160 * W] = auy * wy
-            S[b + 168 * W] = auy * wz
-            S[b + 176 * W] = auz * wx
-            S[b + 184 * W] = auz * wy
-            S[b + 192 * W] = auz * wz
-            S[b + 200 * W] = rx * px
-            S[b + 208 * W] = rx * py
-            S[b + 216 * W] = rx * pz
-            S[b + 224 * W] = ry * px
-            S[b + 232 * W] = ry * py
-            S[b + 240 * W] = ry * pz
-            S[b + 248 * W] = rz * px
-            S[b + 256 * W] = rz * py
-            S[b + 264 * W] = rz * pz
-            S[b + 272 * W] = arx_ * rx + awx * wx
-            S[b + 280 * W] = arx_ * ry + awx * wy
-            S[b + 288 * W] = arx_ * rz + awx * wz
-            S[b + 296 * W] = ary_ * ry + awy * wy
-            S[b + 304 * W] = ary_ * rz + awy * wz
-            S[b + 312 * W] = arz_ * rz + awz * wz
-            S[b + 320 * W] = (px * rx + py * ry + pz * rz + arx_ * rx + ary_ * ry
+            b = _B_TERMS + k * (_N_TERMS * W) + v
+            S[b] = px
+            S[b + W] = py
+            S[b + 2 * W] = pz
+            S[b + 3 * W] = ry * pz - rz * py
+            S[b + 4 * W] = rz * px - rx * pz
+            S[b + 5 * W] = rx * py - ry * px
+            S[b + 6 * W] = alpha
+            S[b + 7 * W] = arx_
+            S[b + 8 * W] = ary_
+            S[b + 9 * W] = arz_
+            S[b + 10 * W] = aux * ux
+            S[b + 11 * W] = aux * uy
+            S[b + 12 * W] = aux * uz
+            S[b + 13 * W] = auy * uy
+            S[b + 14 * W] = auy * uz
+            S[b + 15 * W] = auz * uz
+            S[b + 16 * W] = aux * wx
+            S[b + 17 * W] = aux * wy
+            S[b + 18 * W] = aux * wz
+            S[b + 19 * W] = auy * wx
+            S[b + 20 * W] = auy * wy
+            S[b + 21 * W] = auy * wz
+            S[b + 22 * W] = auz * wx
+            S[b + 23 * W] = auz * wy
+            S[b + 24 * W] = auz * wz
+            S[b + 25 * W] = rx * px
+            S[b + 26 * W] = rx * py
+            S[b + 27 * W] = rx * pz
+            S[b + 28 * W] = ry * px
+            S[b + 29 * W] = ry * py
+            S[b + 30 * W] = ry * pz
+            S[b + 31 * W] = rz * px
+            S[b + 32 * W] = rz * py
+            S[b + 33 * W] = rz * pz
+            S[b + 34 * W] = arx_ * rx + awx * wx
+            S[b + 35 * W] = arx_ * ry + awx * wy
+            S[b + 36 * W] = arx_ * rz + awx * wz
+            S[b + 37 * W] = ary_ * ry + awy * wy
+            S[b + 38 * W] = ary_ * rz + awy * wz
+            S[b + 39 * W] = arz_ * rz + awz * wz
+            S[b + 40 * W] = (px * rx + py * ry + pz * rz + arx_ * rx + ary_ * ry
                               + arz_ * rz)
     _block_sums(S, _N_TERMS, _B_SUM)
     _block_springs(geom, S, _B_SUM, True)
@@ -333,7 +336,7 @@ def _block_wrench_jac(geom, S):
 
 @njit(**_VEC)
 def _block_lu_fast(S):
-    """:func:`~jawlab.solvers.kernel.fast._lu6_fast` of every lane's ``S[_B_WORK]``;
+    """The factorisation without row exchanges of every lane's ``S[_B_WORK]``;
     ``S[_B_OK]`` is 1.0 where it held."""
     for v in range(W):
         S[_B_OK + v] = 1.0
@@ -357,8 +360,9 @@ def _block_lu_fast(S):
 
 @njit(**_VEC)
 def _block_lu_step(S, P):
-    """:func:`~jawlab.solvers.kernel.fast._lu_step` of every lane: ``S[_B_DX]`` and its
-    max-norm into ``S[_B_NEW]`` (lane by lane innermost where no lane's factorisation
+    """The Newton step of every lane from its factors (``S[_B_FAC]``, the unit lower
+    triangle and the inverted diagonal of the upper): ``S[_B_DX]`` and its max-norm into
+    ``S[_B_NEW]`` (lane by lane innermost where no lane's factorisation
     exchanged rows, the usual case; else with each lane's row order)."""
     if P[_P_PIVOTED] != 0:
         for i in range(6):
@@ -369,8 +373,8 @@ def _block_lu_step(S, P):
             S[_B_DX + i] = -S[_B_G + i]
     # Both substitutions written out, one lane per iteration of a single loop (with
     # loops over the rows inside the lanes' loop, LLVM left them scalar: 2.3x slower).
-    # Each lane's operations are the per-pattern loops' in their order: row j = 0, 1, ..
-    # forward, j = i + 1 .. 5 back, the max-norm from row 5 down.
+    # Each lane's operations in the substitution's usual order: row j = 0, 1, .. forward,
+    # j = i + 1 .. 5 back, the max-norm from row 5 down.
     for v in range(W):
         d, f = _B_DX + v, _B_FAC + v  # entry (r, c) of the factors at f + (7 r + c) W
         y0 = S[d]
@@ -497,7 +501,7 @@ def _block_factorise(S, P, it, a, perm):
 @njit(cache=True, _nrt=False)
 def _newton_block(geom, lin, S, P, max_iter, a, perm, act):
     """Equilibria of the :data:`W` lanes of one block (activations in ``S[_B_ACT]``):
-    each lane is :func:`~jawlab.solvers.kernel.fast._newton` of its row, to the bit.
+    each lane runs the algorithm of :mod:`~jawlab.solvers.kernel.fast` on its own row.
 
     On return each lane's pose is in ``S[_B_T]``, ``S[_B_Q]`` and ``S[_B_R]`` and its
     status (steps taken, or -1 if not converged) in ``P[_P_STATUS]``.  ``lin`` is the

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from jawlab.solvers.kernel._jit import _FAST, njit
+from jawlab.solvers.kernel._jit import njit
 from jawlab.solvers.kernel.forces import _add_point, _wrench
 from jawlab.solvers.kernel.layout import _G_COM, _G_FORCE, _G_ORIGIN, _G_R0, N_ACTUATORS
 
@@ -95,7 +95,7 @@ def _linearise(geom, lin):
 _PIVOT_KEEP = 1e-3
 
 
-@njit(cache=True, fastmath=_FAST, _nrt=False)
+@njit(cache=True, _nrt=False)
 def _lu6(a, perm):
     """LU factorisation with partial pivoting of ``a[:, :6]`` in place (unit lower
     factor below the diagonal, reciprocal pivots on it, ``perm`` the row order).
@@ -124,7 +124,7 @@ def _lu6(a, perm):
     return True
 
 
-@njit(cache=True, fastmath=_FAST, _nrt=False)
+@njit(cache=True, _nrt=False)
 def _assemble(lin, act, flat):
     """``flat = lin[0] + sum_k act[k] lin[1 + k]``, term by term in muscle order, as
     one branch-free map over the 42 entries (an idle muscle adds an exact zero)."""

@@ -39,11 +39,11 @@ A point force is its force on the mandible at the current pose and its stiffness
 muscles' law is written out where it is used (here in :func:`_wrench`, and in
 :mod:`~jawlab.solvers.kernel.block` and :mod:`~jawlab.solvers.kernel.fast` for the fast
 path).  The springs' law (the two TMJs and the food) is one function,
-:func:`_spring_law_py`, which every path calls: :func:`_wrench` (the reference Newton,
-MuJoCo's tangent steps, the fast path's linear parts),
-:func:`jawlab.solvers.kernel.block._block_springs` (the fast path) and
-:func:`_spring_force` (the reported forces).  A joint model is a new
-body for that function, plus, if its stiffness is not isotropic, its ``A`` in the two
+:func:`_spring_law` (:func:`_spring_stiffness`, then :func:`_spring_pull`), which every
+path calls: :func:`_wrench` (the reference Newton, MuJoCo's tangent steps, the fast path's
+linear parts), :func:`jawlab.solvers.kernel.block._block_springs` (the fast path, its two
+pieces apart) and :func:`_spring_force` (the reported forces).  A joint model is a new
+body for those two pieces, plus, if its stiffness is not isotropic, its ``A`` in the two
 Jacobians that take the law's ``alpha`` (:func:`_wrench`, and
 :func:`jawlab.solvers.kernel.block._block_springs`); :func:`jawlab.solvers.kernel.fast._linearise`
 assumes the springs at rest exert no force at the unloaded pose.
@@ -54,7 +54,7 @@ from __future__ import annotations
 import numpy as np
 
 from jawlab.solvers.checks import MAX_DISPLACEMENT
-from jawlab.solvers.kernel._jit import _FAST, njit
+from jawlab.solvers.kernel._jit import njit
 from jawlab.solvers.kernel.layout import (
     _G_COM,
     _G_FORCE,
@@ -72,11 +72,28 @@ from jawlab.solvers.kernel.layout import (
 from jawlab.solvers.kernel.pose import _quat_to_mat
 
 
-def _spring_law_py(geom, point, sx, sy, sz):
+@njit(_nrt=False)
+def _spring_stiffness(geom, point):
+    """Stiffness (N/m) of the spring at ``point`` in the contact set held (see
+    :func:`_spring_law`)."""
+    return geom[_G_K + point - N_ACTUATORS] * geom[_G_ON + point - N_ACTUATORS]
+
+
+@njit(_nrt=False)
+def _spring_pull(stiff, sx, sy, sz):
+    """Force on the mandible (N) of a spring of stiffness ``stiff`` at stretch ``s``
+    (m), and ``stiff`` (see :func:`_spring_law`)."""
+    return -stiff * sx, -stiff * sy, -stiff * sz, stiff
+
+
+@njit(_nrt=False)
+def _spring_law(geom, point, sx, sy, sz):
     """The law of the springs at the mandible's spring points (``point`` a condyle or the
     bite point): the force on the mandible (N) at stretch ``s = p - p0`` (m) and the
-    stiffness ``alpha`` (N/m) of ``A = alpha I``.  Compiled below as :func:`_spring_law`
-    and :func:`_spring_law_fast`.
+    stiffness ``alpha`` (N/m) of ``A = alpha I``.  It is two pieces,
+    :func:`_spring_stiffness` (what the parameters and the contact set give) and
+    :func:`_spring_pull` (the force at a stretch), so that the fast path reads the
+    first once per spring, before its loop over the lanes.
 
     ``tmj.model = "spring"`` (the paper's): zero rest length, isotropic, ``F = -K s``.
 
@@ -96,16 +113,7 @@ def _spring_law_py(geom, point, sx, sy, sz):
     :func:`_contact_consistent` then keeps the solutions whose condyles lie on the side
     of the plane their set assumed.  The multiplication by ``on`` is exact (1.0 or
     0.0), so the paper's spring, engaged everywhere, is the previous law to the bit."""
-    stiff = geom[_G_K + point - N_ACTUATORS] * geom[_G_ON + point - N_ACTUATORS]
-    return -stiff * sx, -stiff * sy, -stiff * sz, stiff
-
-
-# One law, two compilations: plain for the reference paths and with fused multiply-add
-# for the fast path, each the rounding its callers had.  Not cached themselves (two
-# dispatchers of one function would share cache entries); their callers are, with
-# the law compiled in.
-_spring_law = njit(_nrt=False)(_spring_law_py)
-_spring_law_fast = njit(fastmath=_FAST, _nrt=False)(_spring_law_py)
+    return _spring_pull(_spring_stiffness(geom, point), sx, sy, sz)
 
 
 @njit(cache=True, _nrt=False)
@@ -207,7 +215,7 @@ def _condyle_press(geom, t, rot, side):
 @njit(cache=True, _nrt=False)
 def _contact_consistent(geom, t, rot):
     """Whether the equilibrium ``(t, rot)`` of the contact set held in ``geom`` is one of
-    the unilateral law's (:func:`_spring_law_py`): every engaged condyle pressed in
+    the unilateral law's (:func:`_spring_law`): every engaged condyle pressed in
     (``s . n >= 0``, the joint pushes), every free one on the free side (``s . n <= 0``)
     and within :data:`~jawlab.solvers.checks.MAX_DISPLACEMENT` of its rest position (a
     condyle that has left its fossa further is a jaw dislocated or opened, outside the

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from jawlab.solvers.kernel._jit import _FAST, njit
+from jawlab.solvers.kernel._jit import njit
 
 
 @njit(cache=True, _nrt=False)
@@ -53,7 +53,7 @@ def _quat_to_rotvec(q, out):
     out[0], out[1], out[2] = x * scale, y * scale, z * scale
 
 
-@njit(cache=True, fastmath=_FAST, _nrt=False)
+@njit(cache=True, _nrt=False)
 def _retract(q, vx, vy, vz):
     """``q <- normalise(q + quat(0, v/2) * q)``: a rotation by the world-frame vector
     ``v`` to first order (angle ``2 atan(|v|/2)``), without trigonometry."""
