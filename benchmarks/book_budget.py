@@ -1,12 +1,12 @@
-"""``make book`` against its time before issue 13: a baseline and a candidate built in one run.
+"""``make book`` against its time before issue 19: a baseline and a candidate built in one run.
 
 Run: ``.venv/bin/python benchmarks/book_budget.py [--baseline REF] [--candidate REF]
 [--order baseline-first|candidate-first] [--repeat K] [--smoke]``, on a quiet machine.
 
-Issue 13 asks for ``make book`` with the new chapter and the all-teeth analysis within
-1.5x of its time before the issue.  ``--baseline`` defaults to ``82dbb2a``, the commit of
-main when issue 13 was filed (``3106576`` is the last commit before the issue's first
-code); ``--candidate`` defaults to ``HEAD`` of the repository this script lives in
+Issue 19 asks for ``python -m jawlab.book build`` in at most 0.55x its time before the
+issue, and the global chapter in at most 0.45x (issue 13's budget before it was 1.5x, against
+``82dbb2a``).  ``--baseline`` defaults to ``ded3c6e``, the commit of main when issue 19 was
+filed; ``--candidate`` defaults to ``HEAD`` of the repository this script lives in
 (committed state only: uncommitted changes are not measured, and a note says so).
 
 Each of the two is checked out into a temporary ``git worktree add --detach`` (removed
@@ -32,7 +32,8 @@ It prints, medians over the repeats:
   build's own ``built ... in S s`` figure beside it, whole seconds) and the HTML check;
 * the CPU seconds (user + system) of each build and the processes it waited for, less
   sensitive than wall time to another process sharing the cores;
-* the ratio candidate/baseline of the wall totals, beside the issue's target of 1.5.
+* the ratios candidate/baseline of the wall totals and of the global chapter, beside the
+  issue's targets (0.55 and 0.45).
 
 Nothing is asserted.  The machine's load average is printed before each build: another
 process using the cores makes the ratio meaningless.  A build that fails prints its last
@@ -62,8 +63,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-BASELINE = "82dbb2a"  # main when issue 13 was filed
-TARGET = 1.5  # the issue's: candidate within 1.5x of the baseline
+BASELINE = "ded3c6e"  # main when issue 19 was filed
+TARGET = 0.55  # issue 19's: the whole build at most 0.55x the baseline's
+GLOBAL_TARGET = 0.45  # ... and the global chapter at most 0.45x
 TAIL = 40  # lines of a failed build's output shown
 
 EXECUTED = re.compile(r"^jawlab\.book: executed (\S+) in (\d+(?:\.\d+)?) s\s*$")
@@ -263,14 +265,19 @@ def report(runs: dict[str, list[Build]]) -> None:
               "was not quiet, and the wall ratio carries that (the CPU row less so)")
     print()
     print(f"candidate / baseline, wall total: {c_wall / b_wall:.2f}  "
-          f"(issue 13's target: at most {TARGET})")
+          f"(issue 19's target: at most {TARGET})")
+    b_global = median([r.chapters.get("global") for r in base])
+    c_global = median([r.chapters.get("global") for r in cand])
+    if b_global and c_global is not None:
+        print(f"candidate / baseline, global chapter: {c_global / b_global:.2f}  "
+              f"(issue 19's target: at most {GLOBAL_TARGET})")
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--baseline", default=BASELINE,
-                        help=f"the ref before issue 13 (default: {BASELINE}, main when it "
-                        "was filed; 3106576 is the last commit before its first code)")
+                        help=f"the ref before issue 19 (default: {BASELINE}, main when it "
+                        "was filed; issue 13's was 82dbb2a)")
     parser.add_argument("--candidate", default="HEAD",
                         help="the ref measured against it (default: HEAD of this repository)")
     parser.add_argument("--order", choices=("baseline-first", "candidate-first"),
