@@ -90,7 +90,7 @@ staging = root / "_build" / "executed" / b.NOTEBOOK_DIR
 started = getattr(b, "provenance", None) and b.provenance.now()
 seconds = b.execute_all([(root / b.NOTEBOOK_DIR / f"{name}.ipynb", staging / f"{name}.ipynb", {})],
                         1, env={b.CACHE_ENV: str(b.build_cache(root).resolve())},
-                        report=b._print_timing)
+                        report=getattr(b, "print_timing", None) or b._print_timing)
 if started:
     facts = b.provenance.collect(root, build_start=started, build_end=b.provenance.now(),
                                  chapters_seconds=seconds)
