@@ -937,7 +937,7 @@ def main(argv: Sequence[str] | None = None, *, handle_signals: bool = True) -> i
     try:
         return _main(argv, interrupts)
     except KeyboardInterrupt:  # before the command ran (its imports, its arguments)
-        interrupts.end_children()
+        interrupts.kill_descendants()
         interrupts.say_interrupted()
         return 130
     finally:
@@ -964,7 +964,7 @@ def _main(argv: Sequence[str] | None, interrupts) -> int:
         print(f"jawlab: failed: {_one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        interrupts.end_children()  # workers and kernels
+        interrupts.kill_descendants()  # workers, kernels, the resource tracker
         interrupts.say_interrupted()
         return 130
     except BrokenPipeError:  # e.g. `jawlab peaks | head`: the reader has gone

@@ -127,16 +127,6 @@ def kill_descendants(root: int | None = None, *, include_root: bool = False,
     return killed
 
 
-def end_children() -> int:
-    """:func:`kill_descendants` of this process, all but its multiprocessing resource
-    tracker, which ends by itself once this process has (its pipe closes).  Killed while
-    this process goes on, as it does where the command ran in it (the tests, a script
-    calling :func:`jawlab.cli.main`), the next process pool would start another tracker
-    and warn that the first had died ("resource_tracker: process died unexpectedly")."""
-    tracker = _resource_tracker()
-    return kill_descendants(keep=frozenset() if tracker is None else frozenset({tracker}))
-
-
 def exit_now() -> None:
     say_interrupted()
     try:
@@ -172,8 +162,11 @@ def _on_signal(signum, frame) -> None:
     if _state["owned"]:
         _watchdog()
         # The children end now, not after the unwinding: a library's cleanup that waits
-        # for them (papermill asking its kernel to shut down) then returns at once.
-        end_children()
+        # for them (papermill asking its kernel to shut down) then returns at once.  The
+        # resource tracker stays until the exit (killed now, the unwinding would start
+        # another and warn that it had died).
+        tracker = _resource_tracker()
+        kill_descendants(keep=frozenset() if tracker is None else frozenset({tracker}))
     raise KeyboardInterrupt
 
 

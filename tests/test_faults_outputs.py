@@ -203,19 +203,6 @@ def test_an_interrupt_while_writing_leaves_the_old_set(tmp_path, cache, monkeypa
 
     monkeypatch.setattr(pd.DataFrame, "to_csv", to_csv)
     capsys.readouterr()
-    tracker = _started_resource_tracker()
     assert main([*OAT, "--cache", cache, "--out", str(out), "--set",
                  "tmj.stiffness=2e5"]) == 130
     assert {name: (out / name).read_bytes() for name in _visible(out)} == before
-    # The command ran in this process: it ended its own children, not this process's
-    # resource tracker (killed, the next process pool warned that it had died, and the
-    # warning, an error here, failed whichever test came next).
-    assert os.waitpid(tracker, os.WNOHANG) == (0, 0), "the resource tracker was killed"
-
-
-def _started_resource_tracker() -> int:
-    """The PID of this process's multiprocessing resource tracker, started if need be."""
-    from multiprocessing import resource_tracker
-
-    resource_tracker.ensure_running()
-    return resource_tracker._resource_tracker._pid

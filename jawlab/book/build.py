@@ -224,7 +224,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"jawlab.book: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the kernels and workers end with it
-        interrupts.end_children()
+        interrupts.kill_descendants()
         interrupts.say_interrupted("jawlab.book")
         return 130
     return 0
