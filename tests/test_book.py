@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import json
 import os
 import re
 import subprocess
@@ -538,6 +539,29 @@ def test_a_cell_that_runs_too_long_is_one_line_not_an_internal_error(tmp_path, m
     error, seconds = execution.execute_notebook(src, tmp_path / "out" / "slow.ipynb")
     assert error is not None and error.startswith("slow: a cell ran longer than 2 s")
     assert "\n" not in error and seconds < 30
+
+
+def test_kernels_talk_over_sockets_of_their_own_not_tcp_ports(tmp_path, monkeypatch):
+    """Two kernels started at once (the book runs two notebooks at a time) could pick the
+    same free TCP port, and the second died as "Kernel didn't respond in 60 seconds"
+    (seen in the slow tests).  Each execution's kernel uses Unix sockets in a folder of its
+    own, removed when the notebook ends."""
+    made = []
+    real = execution.tempfile.mkdtemp
+    monkeypatch.setattr(execution.tempfile, "mkdtemp",
+                        lambda **kw: made.append(real(**kw)) or made[-1])
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(
+        "from ipykernel import get_connection_info\nprint(get_connection_info())")])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    nbformat.write(nb, tmp_path / "ports.ipynb")
+    error, _ = execution.execute_notebook(tmp_path / "ports.ipynb", tmp_path / "out" / "ports.ipynb")
+    assert error is None
+    out = nbformat.read(tmp_path / "out" / "ports.ipynb", as_version=4)
+    info = json.loads(out.cells[0].outputs[0].text)
+    assert info["transport"] == "ipc"
+    assert len(made) == 1 and info["ip"].startswith(made[0]) and not Path(made[0]).exists()
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["ports.ipynb"]
 
 
 def test_a_glue_from_another_page_names_its_format():

@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 import shutil
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Mapping, Sequence
@@ -64,6 +65,26 @@ def _kernel_environment() -> None:
     os.environ.setdefault("MPLCONFIGDIR", str(Path(sys.prefix) / "var" / "matplotlib"))
 
 
+def _ipc_kernel_manager(folder: str) -> type:
+    """A kernel manager whose kernel talks over Unix sockets in ``folder``, not TCP ports.
+
+    Over TCP, jupyter_client picks five free ports, releases them and hands them to the
+    kernel, which binds them a moment later: two kernels started at once from different
+    processes (the book runs two notebooks at a time, a test several) can pick the same
+    port, and the second kernel dies with "Address already in use" and is reported as
+    "Kernel didn't respond in 60 seconds" (papermill issue 511).  Socket files in a folder
+    of this execution's own cannot collide."""
+    from jupyter_client.manager import AsyncKernelManager
+
+    class IpcKernelManager(AsyncKernelManager):
+        def __init__(self, **kwargs: Any) -> None:
+            super().__init__(**kwargs)
+            self.transport = "ipc"
+            self.ip = os.path.join(folder, "kernel")
+
+    return IpcKernelManager
+
+
 def execute_notebook(src: Path, dst: Path, parameters: Mapping[str, Any] | None = None,
                      env: Mapping[str, str] | None = None) -> tuple[str | None, float]:
     """Execute ``src`` into ``dst`` (cwd: dst's folder), with ``env`` added to the kernel's
@@ -82,13 +103,16 @@ def execute_notebook(src: Path, dst: Path, parameters: Mapping[str, Any] | None 
     dst.parent.mkdir(parents=True, exist_ok=True)
     saved = {k: os.environ.get(k) for k in (env or {})}
     os.environ.update(env or {})  # the kernel inherits this process's environment
+    # Short (a Unix socket's path is limited to about 100 bytes) and this execution's own.
+    sockets = tempfile.mkdtemp(prefix="jawlab-kernel-")
     t0 = time.perf_counter()
     try:
         papermill.execute_notebook(
             str(src), str(dst), parameters=dict(parameters or {}), cwd=str(dst.parent),
             kernel_name="python3", progress_bar=False, log_output=False,
             request_save_on_cell_execute=False, execution_timeout=CELL_TIMEOUT,
-            # The kernel's own log (e.g. ipykernel's note on local TCP sockets) is noise here.
+            kernel_manager_class=_ipc_kernel_manager(sockets),
+            # The kernel's own log is noise here.
             extra_arguments=["--IPKernelApp.log_level=CRITICAL"],
         )
     except PapermillExecutionError as exc:
@@ -102,6 +126,7 @@ def execute_notebook(src: Path, dst: Path, parameters: Mapping[str, Any] | None 
         return (f"{src.stem}: the notebook's kernel died (out of memory, or killed); see "
                 f"{dst}"), time.perf_counter() - t0
     finally:
+        shutil.rmtree(sockets, ignore_errors=True)
         for key, value in saved.items():
             if value is None:
                 os.environ.pop(key, None)
