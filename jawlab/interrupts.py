@@ -25,6 +25,7 @@ import os
 import signal
 import sys
 import threading
+import warnings
 
 EXIT_INTERRUPTED = 130
 #: s from the first signal to a forced exit: the contract is an exit within 3 s.
@@ -166,6 +167,12 @@ def _on_signal(signum, frame) -> None:
         # resource tracker stays until the exit (killed now, the unwinding would start
         # another and warn that it had died).
         tracker = _resource_tracker()
+        # A tracker another thread is starting at this moment (a process pool's manager
+        # thread, say) has no PID on record yet and dies with the rest; the thread then
+        # starts another and warns, a second line on stderr.  The children were ended on
+        # purpose, so that warning says nothing.
+        warnings.filterwarnings("ignore", message="resource_tracker: process died unexpectedly",
+                                category=UserWarning)
         kill_descendants(keep=frozenset() if tracker is None else frozenset({tracker}))
     raise KeyboardInterrupt
 

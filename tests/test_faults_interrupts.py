@@ -173,3 +173,37 @@ def test_the_book_build_on_sigterm_ends_with_its_kernels(at, tmp_path):
     assert ending.sent and ending.returncode == 130, ending.summary()
     assert ending.after == ["jawlab.book: interrupted"], ending.stderr
     assert ending.seconds <= 5.0 and not ending.survivors, ending.summary()
+
+
+def test_a_resource_tracker_started_as_the_signal_arrives_gives_no_second_line():
+    """A process pool's manager thread may be starting the resource tracker when the signal
+    arrives: it has spawned the tracker but not yet recorded its PID, so the handler ends it
+    with the other children, and the thread, recording the PID and finding it dead, warns
+    "resource_tracker: process died unexpectedly" on stderr (seen once in six runs of the
+    book build interrupted after 0.3 s on a loaded machine).  Here the thread's half-done
+    start is made by hand: the tracker runs, its PID is hidden while the signal is handled,
+    then restored and checked."""
+    import subprocess
+
+    code = """
+import os, signal
+from multiprocessing import resource_tracker
+from jawlab import interrupts
+interrupts.install("probe", owned=True)
+interrupts.running()
+tracker = resource_tracker._resource_tracker
+tracker.ensure_running()
+pid, tracker._pid = tracker._pid, None  # spawned, not yet on record
+try:
+    os.kill(os.getpid(), signal.SIGTERM)
+except KeyboardInterrupt:
+    pass
+tracker._pid = pid  # now on record, and dead
+tracker.ensure_running()
+print("ended", flush=True)
+os._exit(0)
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.stdout.strip() == "ended", proc.stderr
+    assert proc.stderr == ""
