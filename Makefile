@@ -26,12 +26,15 @@ venv: $(STAMP)
 
 # --no-deps: the lock is the whole environment for each Python, markers included (labmaze,
 # which dm-control lists but jawlab never imports, has no wheel for 3.13 and is left out there).
+# --no-compile: pip would byte-compile every module of every package (half of the install's
+# 2 minutes on a 2-core machine); Python compiles a module when it is first imported instead,
+# and only the modules jawlab and the book import ever are.
 $(STAMP): environment.lock pyproject.toml
 	@old=$$($(PY) -c 'import sys; print("%d.%d" % sys.version_info[:2])' 2>/dev/null); \
 	if [ -n "$$old" ] && [ "$$old" != "$(PYVER)" ]; then \
 	  echo "$(VENV) was made with Python $$old: recreating it with $(PYTHON) (Python $(PYVER))"; fi
 	$(PYTHON) -m venv --clear $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check --require-hashes --no-deps -r environment.lock
+	$(PY) -m pip install --quiet --disable-pip-version-check --require-hashes --no-deps --no-compile -r environment.lock
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 

@@ -42,6 +42,7 @@ def test_oat_design_is_the_papers(params):
                                [-0.01, -0.02, -0.02])
 
 
+@pytest.mark.once  # MuJoCo static's Table 4, the same C library on every Python
 def test_oat_reproduces_published_table4(full_oat):
     """Target: outside the food-stiffness row every cell within 5 N of the published
     value (min and max), and at least 100 of the 110 cells (with the best estimate)

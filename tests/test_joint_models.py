@@ -241,6 +241,7 @@ def test_the_exported_model_names_its_joint_model(unilateral, spring):
     assert "jawlab_tmj_model" not in export_xml(spring, "M1")
 
 
+@pytest.mark.once  # MuJoCo's integration, the same C library on every Python
 @pytest.mark.parametrize("tooth", ["I1", "M1"])
 def test_mujoco_dynamic_settles_only_where_the_kernel_finds_an_equilibrium(unilateral, tooth):
     """Ramp-and-settle per contact set finds the stable equilibria only: never one where

@@ -20,6 +20,9 @@ from jawlab.model.params import default_params
 from jawlab.paper import published
 from jawlab.paper import scorecard as rr
 
+# Verdicts on numbers MuJoCo computes; the interpreter's version changes neither.
+pytestmark = pytest.mark.once
+
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):

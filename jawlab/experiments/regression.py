@@ -19,7 +19,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-import statsmodels.api as sm
 
 
 @dataclass(frozen=True)
@@ -31,6 +30,10 @@ class StepwiseResult:
 
 
 def _fit(y: np.ndarray, X: np.ndarray, cols: Sequence[int]):
+    # Imported here: statsmodels takes about 1.7 s to import, and every process that
+    # imports jawlab.experiments (each CLI command, each notebook's kernel) would pay it.
+    import statsmodels.api as sm
+
     design = sm.add_constant(X[:, list(cols)], has_constant="add") if cols else np.ones((len(y), 1))
     return sm.OLS(y, design).fit()
 
