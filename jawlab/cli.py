@@ -326,7 +326,13 @@ def cmd_stiffness(args: argparse.Namespace) -> None:
                            store_root=args.cache)
     with out.writing():
         table.to_csv(out.stage("stiffness.csv"), index=False, float_format="%.6f")
-    _report(f"wrote {out / 'stiffness.csv'} ({len(table)} rows)", args)
+    left_out = ""
+    if "patterns_without_equilibrium" in table:
+        none = table.patterns_without_equilibrium
+        left_out = (f"; tmj.model {params.tmj_model!r}: {none.min()} to {none.max()} of 256 "
+                    "patterns without a static equilibrium per scaled model, left out of its "
+                    "peaks")
+    _report(f"wrote {out / 'stiffness.csv'} ({len(table)} rows){left_out}", args)
 
 
 def cmd_sensitivity_oat(args: argparse.Namespace) -> None:

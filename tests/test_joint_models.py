@@ -259,12 +259,12 @@ def test_mujoco_dynamic_settles_only_where_the_kernel_finds_an_equilibrium(unila
 
 
 @pytest.mark.parametrize("argv", [
-    ["stiffness"], ["sensitivity", "sobol", "--n", "8", "--solver", "static"],
+    ["sensitivity", "sobol", "--n", "8", "--solver", "static"],
     ["notebook", "peaks", "--no-html"]])
 def test_analyses_not_yet_taking_a_joint_model_refuse_it_in_one_line(argv, tmp_path, capsys):
     """Only peaks, equilibria, the exported model, the tooth sweep, the muscle
-    contributions, the sensitivity analyses (the global ones with the kernel) and the
-    optimisers take a one-sided joint so far; every other command refuses it before any
+    contributions, the stiffness demonstration, the sensitivity analyses (the global ones
+    with the kernel) and the optimisers take a one-sided joint so far; every other command refuses it before any
     solving (exit 2), where it failed deep in its store or answered without saying that
     some patterns had no equilibrium."""
     from jawlab import cli
@@ -274,6 +274,38 @@ def test_analyses_not_yet_taking_a_joint_model_refuse_it_in_one_line(argv, tmp_p
     assert status == 2 and len(lines) == 1, lines
     assert "not yet supported" in lines[0] and "tmj.model" in lines[0], lines
     assert not (tmp_path / "out").exists()
+
+
+def test_the_stiffness_demonstration_takes_the_joint_model(unilateral, tmp_path, capsys):
+    """`jawlab stiffness` under the one-sided joint: each scaled model's peaks are its own
+    sweep's (over the patterns with an equilibrium), with that model's counts beside them,
+    and the line says how many patterns were left out."""
+    from jawlab import cli
+
+    out = tmp_path / "out"
+    status = cli.main(["stiffness", "--solver", "kernel", "--tooth", "I1", "-o", str(out),
+                       "--set", 'tmj.model="unilateral"'])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert status == 0 and len(lines) == 1 and "without a static equilibrium" in lines[0], lines
+    table = pd.read_csv(out / "stiffness.csv")
+    assert set(COUNT_COLUMNS) <= set(table.columns)
+    picked = table[(table.case == "tmj") & (table.factor != 1.0)].factor.iloc[0]
+    for case, factor, k_tmj in [("both", 1.0, unilateral.tmj_stiffness),
+                                ("tmj", picked, unilateral.tmj_stiffness * picked)]:
+        model = unilateral.replace(**{"tmj.stiffness": k_tmj})
+        direct = peak_table(solve_teeth(model, ["I1"], solver="kernel"))
+        rows = table[(table.case == case) & (table.factor == factor)]
+        merged = rows.merge(direct, on=["location", "direction"], validate="one_to_one")
+        assert len(merged) == 15
+        assert np.abs(merged.force_N_x - merged.force_N_y).max() <= 1e-6
+        for column in COUNT_COLUMNS:
+            assert (merged[f"{column}_x"] == merged[f"{column}_y"]).all()
+    assert f"{table.patterns_without_equilibrium.min()} to" in lines[0]
+    # Under the spring, the same command writes no count columns.
+    assert cli.main(["stiffness", "--solver", "kernel", "--tooth", "I1",
+                     "-o", str(tmp_path / "spring")]) == 0
+    spring = pd.read_csv(tmp_path / "spring" / "stiffness.csv")
+    assert not set(COUNT_COLUMNS) & set(spring.columns)
 
 
 def test_the_api_analyses_take_the_joint_model():

@@ -14,6 +14,7 @@ from jawlab.experiments.sweep import sweep
 from jawlab.model.inputs import paper_groups
 from jawlab.model.names import STIFFNESS_CASES
 from jawlab.model.params import JawParams
+from jawlab.solvers.peaks import COUNT_COLUMNS
 from jawlab.solvers.registry import DEFAULT_SOLVER
 
 if TYPE_CHECKING:
@@ -45,6 +46,11 @@ def stiffness_demo(params: JawParams, tooth: str = "M1", *, factors: Sequence[fl
     One row per case, factor, location and direction: ``tmj_stiffness``,
     ``food_stiffness`` (N/m), ``force_N`` and ``change_N`` from the unscaled model.
     Each model is one :func:`jawlab.experiments.sweep.sweep` (cached in the results store).
+
+    Under a joint model other than the paper's spring (``tmj.model``), each model's peaks are
+    over the patterns that have an equilibrium, and the rows carry
+    :data:`~jawlab.solvers.peaks.COUNT_COLUMNS`: how many of the patterns have none (left
+    out) and how many several, for that scaled model.
 
     ``skip_unsolvable``: leave out a scaled model that no solver can bring to equilibrium
     inside the validity domain (a joint made so lax that a condyle leaves its fossa, say)
@@ -78,8 +84,9 @@ def stiffness_demo(params: JawParams, tooth: str = "M1", *, factors: Sequence[fl
         ["location", "direction"])["force_N"]
     out["change_N"] = out.force_N - base.reindex(
         pd.MultiIndex.from_frame(out[["location", "direction"]])).to_numpy()
+    counts = [c for c in COUNT_COLUMNS if c in out]  # the spring's solvers: none
     out = out[["case", "factor", "tmj_stiffness", "food_stiffness", "location", "direction",
-               "force_N", "change_N"]]
+               "force_N", "change_N", *counts]]
     out.attrs["unsolvable"] = unsolvable
     return out
 

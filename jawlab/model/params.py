@@ -145,9 +145,10 @@ def _vector(value: Any, key: str, positive: bool = False) -> list[float]:
 #: pattern has an equilibrium.  The tooth sweep and the sensitivity analyses (the global
 #: ones with the compiled kernel) take it, their peaks over the patterns that have one,
 #: those that have none counted; so do the optimisers, to which an activation without
-#: an equilibrium is infeasible; and the muscle contributions, whose regressions are over
-#: the patterns that have one.
+#: an equilibrium is infeasible; the muscle contributions, whose regressions are over
+#: the patterns that have one; and the stiffness demonstration, a sweep per scaled model.
 JOINT_MODEL_COMMANDS = ("params", "export-mjcf", "peaks", "equilibria", "sweep", "contributions",
+                        "stiffness",
                         "sensitivity oat", "sensitivity morris", "sensitivity sobol",
                         "optimize maxforce", "optimize recruit", "optimize bites",
                         "optimize oat")
