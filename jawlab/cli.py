@@ -980,6 +980,15 @@ def main(argv: Sequence[str] | None = None, *, handle_signals: bool = True) -> i
             interrupts.restore(previous)
 
 
+def _interrupted(interrupts) -> int:
+    """The one line and status of an interrupt.  Also for an error raised once a signal has
+    arrived: it comes of the unwinding the signal began (a library's cleanup failing on a
+    half-done step), and the command was interrupted, not broken."""
+    interrupts.kill_descendants()  # workers, kernels, the resource tracker
+    interrupts.say_interrupted()
+    return 130
+
+
 def _main(argv: Sequence[str] | None, interrupts) -> int:
     debug = bool(os.environ.get(DEBUG_ENV))
     if not debug:
@@ -996,12 +1005,12 @@ def _main(argv: Sequence[str] | None, interrupts) -> int:
         print(f"jawlab: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except (NotSettledError, ExecutionError) as exc:
+        if interrupts.interrupted():  # workers ended by the signal, say
+            return _interrupted(interrupts)
         print(f"jawlab: failed: {_one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        interrupts.kill_descendants()  # workers, kernels, the resource tracker
-        interrupts.say_interrupted()
-        return 130
+        return _interrupted(interrupts)
     except BrokenPipeError:  # e.g. `jawlab peaks | head`: the reader has gone
         try:
             sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - nothing more is written
@@ -1009,12 +1018,16 @@ def _main(argv: Sequence[str] | None, interrupts) -> int:
             pass
         return 0
     except OSError as exc:  # the file system, the network: one line (not "internal error")
+        if interrupts.interrupted():
+            return _interrupted(interrupts)
         if debug:
             raise
         code, line = _os_error(exc, args)
         print(line, file=sys.stderr)
         return code
     except Exception as exc:  # a bug: one line, not a traceback (JAWLAB_DEBUG=1 shows it)
+        if interrupts.interrupted():
+            return _interrupted(interrupts)
         if debug:
             raise
         print(f"jawlab: internal error: {type(exc).__name__}: {_one_line(exc)} (please report "

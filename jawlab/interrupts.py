@@ -21,6 +21,7 @@ book's notebook runner use it.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -34,7 +35,7 @@ SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 _lock = threading.Lock()
 _state = {"phase": "starting", "signalled": False, "said": False, "owned": False,
-          "prog": "jawlab"}
+          "prog": "jawlab", "deferred": 0, "pending": False}
 
 
 def say_interrupted(prog: str | None = None) -> None:
@@ -174,14 +175,42 @@ def _on_signal(signum, frame) -> None:
         warnings.filterwarnings("ignore", message="resource_tracker: process died unexpectedly",
                                 category=UserWarning)
         kill_descendants(keep=frozenset() if tracker is None else frozenset({tracker}))
+    if _state["deferred"]:
+        _state["pending"] = True  # raised as the block ends (see deferred)
+        return
     raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def deferred():
+    """A block of the main thread that a signal does not break into: the signal's
+    :class:`KeyboardInterrupt` is raised as the block ends (the children are ended at once,
+    as always, and the watchdog still ends a block that outlasts :data:`GRACE`).
+
+    For short steps that an exception in their middle leaves broken rather than undone: an
+    archive assembled in memory, say, whose zipfile objects then refuse to close and raise
+    ValueError from the unwinding, which would replace the interrupt (and be reported as an
+    internal error).  Elsewhere than the main thread, where no signal is raised, it does
+    nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    _state["deferred"] += 1
+    try:
+        yield
+    finally:
+        _state["deferred"] -= 1
+    if not _state["deferred"] and _state["pending"]:
+        _state["pending"] = False
+        raise KeyboardInterrupt
 
 
 def install(prog: str = "jawlab", *, owned: bool = True) -> dict:
     """Handle SIGINT and SIGTERM as the module docstring says; ``owned``: this process
     is the command (the console script), so a forced exit may end it.  Returns the
     previous handlers (for :func:`restore`); does nothing outside the main thread."""
-    _state.update(prog=prog, owned=owned, signalled=False, said=False)
+    _state.update(prog=prog, owned=owned, signalled=False, said=False, deferred=0,
+                  pending=False)
     previous = {}
     if threading.current_thread() is not threading.main_thread():
         return previous

@@ -207,3 +207,68 @@ os._exit(0)
                           timeout=60)
     assert proc.stdout.strip() == "ended", proc.stderr
     assert proc.stderr == ""
+
+
+def _signal_self() -> None:
+    import os
+
+    os.kill(os.getpid(), signal.SIGINT)
+
+
+def test_a_deferred_block_finishes_and_then_raises_the_interrupt():
+    previous = interrupts.install("probe", owned=False)
+    interrupts.running()
+    steps = []
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with interrupts.deferred():
+                _signal_self()
+                steps.append("after the signal")
+            steps.append("after the block")  # never: the interrupt is raised as it ends
+    finally:
+        interrupts.restore(previous)
+    assert steps == ["after the signal"]
+
+
+def test_an_interrupt_while_the_store_packs_an_archive_is_only_the_interrupt(monkeypatch):
+    """Interrupted while packing a chunk (`sensitivity oat --workers 2` once its first chunk
+    was done), the command said "internal error: ValueError: Can't close the ZIP file while
+    there is an open writing handle on it" and Python printed "Exception ignored in ZipFile"
+    lines: the signal had broken into a member being written.  The packing now finishes,
+    then the interrupt is raised."""
+    import numpy as np
+
+    from jawlab.experiments import store
+
+    copied = []
+    real = store.shutil.copyfileobj
+
+    def copy(src, dst):
+        _signal_self()
+        copied.append(real(src, dst))
+
+    monkeypatch.setattr(store.shutil, "copyfileobj", copy)
+    previous = interrupts.install("probe", owned=False)
+    interrupts.running()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            store._npz_bytes({"a": np.zeros(3), "b": np.ones(2)})
+    finally:
+        interrupts.restore(previous)
+    assert len(copied) == 2
+
+
+def test_an_error_of_the_unwinding_after_a_signal_is_the_interrupt_line(monkeypatch, capsys):
+    """A cleanup that fails while an interrupt unwinds the command is the interrupt (exit
+    130, one line), not an internal error."""
+    from jawlab import cli
+
+    def command(args):
+        try:
+            _signal_self()
+        except KeyboardInterrupt:
+            raise ValueError("a cleanup failed on the half-done step") from None
+
+    monkeypatch.setattr(cli, "cmd_peaks", command)
+    assert cli.main(["peaks", "--teeth", "M1"]) == 130
+    assert capsys.readouterr().err.strip().splitlines() == ["jawlab: interrupted"]

@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from jawlab import __version__
+from jawlab import __version__, interrupts
 from jawlab.errors import ExecutionError, UsageError
 
 DEFAULT_ROOT = ".jawlab-cache"
@@ -113,14 +113,17 @@ def _npz_bytes(arrays: Mapping[str, np.ndarray]) -> bytes:
     """What :func:`numpy.savez` writes (with pickles refused), re-packed with fixed
     timestamps so that the same arrays always give the same bytes."""
     raw, out = io.BytesIO(), io.BytesIO()
-    np.savez(raw, allow_pickle=False, **arrays)
-    with zipfile.ZipFile(raw) as src, \
-            zipfile.ZipFile(out, "w", zipfile.ZIP_STORED, allowZip64=True) as dst:
-        for info in src.infolist():
-            with src.open(info) as r, \
-                    dst.open(zipfile.ZipInfo(info.filename, date_time=_ZIP_TIME), "w",
-                             force_zip64=True) as w:
-                shutil.copyfileobj(r, w)
+    # In memory and quick; an interrupt in the middle would leave a member open, and the
+    # ZipFile's close would then raise ValueError in place of the interrupt.
+    with interrupts.deferred():
+        np.savez(raw, allow_pickle=False, **arrays)
+        with zipfile.ZipFile(raw) as src, \
+                zipfile.ZipFile(out, "w", zipfile.ZIP_STORED, allowZip64=True) as dst:
+            for info in src.infolist():
+                with src.open(info) as r, \
+                        dst.open(zipfile.ZipInfo(info.filename, date_time=_ZIP_TIME), "w",
+                                 force_zip64=True) as w:
+                    shutil.copyfileobj(r, w)
     return out.getvalue()
 
 
