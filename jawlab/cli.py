@@ -972,18 +972,14 @@ def main(argv: Sequence[str] | None = None, *, handle_signals: bool = True) -> i
     try:
         return _main(argv, interrupts)
     except KeyboardInterrupt:  # before the command ran (its imports, its arguments)
-        interrupts.kill_descendants()
-        interrupts.say_interrupted()
-        return 130
+        return _interrupted(interrupts)
     finally:
         if previous is not None:
             interrupts.restore(previous)
 
 
 def _interrupted(interrupts) -> int:
-    """The one line and status of an interrupt.  Also for an error raised once a signal has
-    arrived: it comes of the unwinding the signal began (a library's cleanup failing on a
-    half-done step), and the command was interrupted, not broken."""
+    """End the children, print the one line, and give the interrupt's status."""
     interrupts.kill_descendants()  # workers, kernels, the resource tracker
     interrupts.say_interrupted()
     return 130
@@ -1000,13 +996,18 @@ def _main(argv: Sequence[str] | None, interrupts) -> int:
         return int(exc.code or 0)
     interrupts.running()  # from here a signal unwinds the command (outputs unlocked)
     try:
-        args.func(args)
+        try:
+            args.func(args)
+        except Exception:
+            # An error once a signal has arrived comes of the unwinding it began (a cleanup
+            # failing on a half-done step): the command was interrupted, not broken.
+            if interrupts.interrupted():
+                raise KeyboardInterrupt from None
+            raise
     except (ParameterError, UsageError) as exc:
         print(f"jawlab: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except (NotSettledError, ExecutionError) as exc:
-        if interrupts.interrupted():  # workers ended by the signal, say
-            return _interrupted(interrupts)
         print(f"jawlab: failed: {_one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
@@ -1018,16 +1019,12 @@ def _main(argv: Sequence[str] | None, interrupts) -> int:
             pass
         return 0
     except OSError as exc:  # the file system, the network: one line (not "internal error")
-        if interrupts.interrupted():
-            return _interrupted(interrupts)
         if debug:
             raise
         code, line = _os_error(exc, args)
         print(line, file=sys.stderr)
         return code
     except Exception as exc:  # a bug: one line, not a traceback (JAWLAB_DEBUG=1 shows it)
-        if interrupts.interrupted():
-            return _interrupted(interrupts)
         if debug:
             raise
         print(f"jawlab: internal error: {type(exc).__name__}: {_one_line(exc)} (please report "
