@@ -22,6 +22,15 @@ endif
 
 .PHONY: venv test test-all book lint bench lock clean
 
+# Python writes each module's bytecode (__pycache__) the first time it imports it, and every
+# later process reads it, but not where PYTHONDONTWRITEBYTECODE is set (some machines set it
+# in every shell, as the 2-core machines this project is developed on do).  There, with the
+# venv installed without bytecode (--no-compile below), every process compiled every module
+# it imported from source again: `import jawlab.experiments` took 6.8 s instead of 2.7 s,
+# and every notebook kernel, worker and CLI call of the tests and the book paid it (the
+# tests `make test` runs: 488 s instead of 265 s).  The recipes here run without it.
+unexport PYTHONDONTWRITEBYTECODE
+
 venv: $(STAMP)
 
 # --no-deps: the lock is the whole environment for each Python, markers included (labmaze,

@@ -1,0 +1,25 @@
+"""The Makefile's recipes, as the README's two commands run them."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+def test_recipes_write_bytecode_where_the_shell_says_not_to():
+    # With PYTHONDONTWRITEBYTECODE set and the venv installed without bytecode, every
+    # process would compile every module it imports from source (the fast tests: 488 s
+    # instead of 265 s); the Makefile unexports it for its recipes.
+    probe = 'jawlab-probe-env: ; @echo "[$${PYTHONDONTWRITEBYTECODE-}]"'
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+    out = subprocess.run(["make", "-s", "--no-print-directory", "-C", str(ROOT),
+                          f"--eval={probe}", "jawlab-probe-env"],
+                         env=env, capture_output=True, text=True, timeout=60, check=True)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
