@@ -47,6 +47,7 @@ from jawlab.solvers.kernel.block import (
     _load_block,
     _newton_block,
 )
+from jawlab.solvers.kernel.convergence import MAX_ITER
 from jawlab.solvers.kernel.forces import _spring_force
 from jawlab.solvers.kernel.layout import _BITE_POINT, _CONDYLE_LEFT, _CONDYLE_RIGHT, _G_K, _G_R0
 from jawlab.solvers.kernel.pose import _quat_to_mat
@@ -114,11 +115,11 @@ def main() -> None:
         _predict(packed[:2], acts, predicted[:2], scale[:2])  # compile outside the timings
         _peaks_run(packed[:2], acts, 1, False)
         first = _seconds(packed, acts, 1)
-        full = _seconds(packed, acts, 50)
+        full = _seconds(packed, acts, MAX_ITER)
         _predict(packed, acts, predicted, scale)
         food, left, right, trans, rotv = (np.empty((m, n, 3)) for _ in range(5))
         status, eq = np.empty((m, n), np.int64), np.empty((m, n), np.int64)
-        _solve_kernel(packed, acts, 50, False, food, left, right, trans, rotv, status, eq)
+        _solve_kernel(packed, acts, MAX_ITER, False, food, left, right, trans, rotv, status, eq)
         converged = np.stack([food, left, right], axis=2)
         error = np.abs(converged - predicted).max(axis=3)
         ratio = error / scale

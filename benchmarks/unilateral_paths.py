@@ -27,17 +27,13 @@ import argparse
 
 import numpy as np
 
+from jawlab.model.compiled import quat_to_rotvec
 from jawlab.model.params import load_params
 from jawlab.model.patterns import activations
 from jawlab.solvers.kernel.convergence import MAX_ITER
 from jawlab.solvers.kernel.forces import _contact_consistent
 from jawlab.solvers.kernel.layout import _N_GEOM, _expand, _set_contact, pack_params
 from jawlab.solvers.kernel.reference import _newton_reference
-
-
-def _turn(q: np.ndarray) -> float:
-    """Rotation angle (rad) of a unit quaternion; inf if not finite."""
-    return 2.0 * float(np.arccos(min(1.0, abs(q[0])))) if np.isfinite(q[0]) else np.inf
 
 
 def main() -> None:
@@ -70,7 +66,8 @@ def main() -> None:
                         longest = max(longest, it)
                     for k in range(1, taken + 1):
                         _newton_reference(geom, acts[j].copy(), k, t, q, rot, g, jac, dx)
-                        far = not (np.all(np.abs(t) <= args.travel) and _turn(q) <= args.turn)
+                        turn = np.linalg.norm(quat_to_rotvec(q))  # NaN where not finite: far
+                        far = not (np.all(np.abs(t) <= args.travel) and turn <= args.turn)
                         if far:
                             saved += taken - k
                             if ok:

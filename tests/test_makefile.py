@@ -14,9 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
 def test_recipes_write_bytecode_where_the_shell_says_not_to():
-    # With PYTHONDONTWRITEBYTECODE set and the venv installed without bytecode, every
-    # process would compile every module it imports from source (the fast tests: 488 s
-    # instead of 265 s); the Makefile unexports it for its recipes.
+    # Why the Makefile unexports it: the comment above its `unexport`.
     probe = 'jawlab-probe-env: ; @echo "[$${PYTHONDONTWRITEBYTECODE-}]"'
     env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
     out = subprocess.run(["make", "-s", "--no-print-directory", "-C", str(ROOT),
