@@ -444,23 +444,59 @@ np.save(sys.argv[1], np.concatenate(out))
 """
 
 
+#: What the analyses call, each with the arrays they pass (numba compiles again for
+#: another type or layout): the registry's kernel and MuJoCo static (its tangent steps)
+#: under both joints, a Sobol' run through the store, the optimisers' sensitivities.
+_ANALYSES_SCRIPT = """
+from jawlab.experiments import global_sensitivity as gsa
+from jawlab.model.params import default_params, load_params
+from jawlab.model.patterns import activations
+from jawlab.solvers import kernel
+from jawlab.solvers.registry import solve_teeth
+for params in (default_params(), load_params(None, ['tmj.model="unilateral"'])):
+    solve_teeth(params, ["I1", "M1"], solver="kernel")
+    solve_teeth(params, ["M1"], solver="static")
+    gsa.run("sobol", params, tooth="M1", n=2, seed=1, executor=gsa.global_executor())
+kernel.ForceSensitivity(kernel.pack_params(default_params(), "M1"))(activations()[200])
+"""
+
+#: Prints the kernel's entry points that this process compiled rather than loaded.
+_COMPILED_HERE = """
+import sys
+from numba.core.registry import CPUDispatcher
+compiled = sorted(f"{m}.{n}" for m in list(sys.modules) if m.startswith("jawlab.solvers.kernel")
+                  for n, f in vars(sys.modules[m]).items()
+                  if isinstance(f, CPUDispatcher) and sum(f.stats.cache_misses.values()))
+print("compiled here:", " ".join(compiled))
+"""
+
+
 @pytest.mark.slow
 def test_compiled_and_cached_kernels_give_the_same_bits(tmp_path):
     """The kernel compiled in this process and the kernel numba loads from its cache give
     the same bits.  They did not while the fast path allowed fused multiply-adds: with the
     muscles' sums restructured, the cached kernel rounded differently (1e-12 N) from the
     kernel compiled in the process that wrote the cache (jawlab.solvers.kernel._jit).
-    A fresh cache folder: the first run compiles, the second loads."""
+    A fresh cache folder: the first run is ``make venv``'s compile step
+    (``python -m jawlab.solvers.kernel``), then the bits, in one process; the second
+    loads the bits and every analysis's kernel from the cache, compiling none (else
+    the compile step leaves an entry point for every notebook and worker to compile)."""
     import os
     import subprocess
     import sys
 
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
-    runs = []
-    for name in ("compiled", "cached"):
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"),
+           "JAWLAB_CACHE": str(tmp_path / "store")}
+    first = "from jawlab.solvers.kernel.__main__ import compile_kernels\ncompile_kernels()\n"
+    scripts = {"compiled": first + _BITS_SCRIPT,
+               "cached": _BITS_SCRIPT + _ANALYSES_SCRIPT + _COMPILED_HERE}
+    runs, printed = [], ""
+    for name, script in scripts.items():
         path = tmp_path / f"{name}.npy"
-        subprocess.run([sys.executable, "-c", _BITS_SCRIPT, str(path)], env=env, check=True,
-                       timeout=600)
+        printed = subprocess.run([sys.executable, "-c", script, str(path)], env=env, check=True,
+                                 timeout=600, capture_output=True, text=True).stdout
         runs.append(np.load(path))
     assert any((tmp_path / "cache").rglob("*.nbc"))  # the second run had a cache to load
     assert np.array_equal(runs[0], runs[1], equal_nan=True)
+    last = printed.strip().splitlines()[-1]
+    assert last == "compiled here:", last

@@ -22,7 +22,9 @@ The package's modules, one concern each (a module imports only those above it):
 * :mod:`~jawlab.solvers.kernel.sensitivity`: one equilibrium's forces and their
   derivatives with respect to the activations (the optimisers' evaluations);
 * :mod:`~jawlab.solvers.kernel._jit`: numba's flags, and a cache kept fresh across the
-  package's files.
+  package's files;
+* ``python -m jawlab.solvers.kernel`` (:mod:`~jawlab.solvers.kernel.__main__`): every
+  entry point compiled into that cache once, as ``make venv`` does.
 
 The public names are those below; the others are each module's own.
 """

@@ -1,0 +1,80 @@
+"""``python -m jawlab.solvers.kernel``: compile every entry point of the kernel into numba's
+on-disk cache (:mod:`~jawlab.solvers.kernel._jit`), once, before anything uses it.
+
+``make venv`` runs it.  Without it, the first processes that solve (the book's notebook
+kernels, two at a time, and their worker processes; tests started beside them) each
+compiled the same functions from source at once, tens of seconds of CPU each, before any
+of them had written the cache.  Prints one line: how many functions it compiled, in how
+many seconds, and where the cache is (or that there was nothing to compile).  Exit status 1,
+with one line, if numba cannot compile the kernel here; 130 on Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+
+def compile_kernels() -> None:
+    """Solve a few cases through every compiled entry point (one parameter set and two,
+    the fast path and plain Newton, the fused peaks, MuJoCo's tangent steps, the
+    optimisers' sensitivities), which compiles each or loads it from the cache.  The
+    joint models share the compiled code (the contact sets are a run-time branch)."""
+    from jawlab.model.params import default_params
+    from jawlab.model.patterns import activations
+    from jawlab.solvers import kernel
+
+    one = kernel.pack_params(default_params(), "M1")[None]
+    two = np.vstack([one, one])
+    rows = activations()[-8:]
+    for packed in (one, two):
+        kernel.solve_equilibria(packed, rows)
+        kernel._solve_reference(packed, rows)
+        kernel.peak_forces_checked(packed, rows)
+    kernel.peak_forces(two, rows)
+    qpos = np.zeros((1, 7))
+    qpos[0, 3] = 1.0
+    kernel.tangent_steps(one, np.zeros(1, dtype=np.int64), rows[:1], qpos, np.zeros((1, 6)))
+    kernel.ForceSensitivity(one[0])(rows[-1])
+
+
+def compiled_here() -> list[str]:
+    """The kernel's functions this process compiled rather than loaded from the cache (an
+    entry point, or a function it calls that was compiled with it)."""
+    from numba.core.registry import CPUDispatcher
+
+    return sorted(f"{name}.{attr}" for name, module in list(sys.modules.items())
+                  if name.startswith("jawlab.solvers.kernel")
+                  for attr, f in vars(module).items()
+                  if isinstance(f, CPUDispatcher) and sum(f.stats.cache_misses.values()))
+
+
+def main() -> int:
+    from jawlab import interrupts
+
+    interrupts.install("jawlab kernel", owned=True)
+    interrupts.starting()  # Ctrl-C: exit 130 with one line (nothing is half-written)
+    from jawlab.solvers.kernel import _jit
+
+    start = time.perf_counter()
+    try:
+        compile_kernels()
+    except Exception as err:  # one line, never a traceback: this runs inside `make venv`
+        print(f"jawlab kernel: could not compile here ({type(err).__name__}: {err}); "
+              "solving will compile on first use, or fail there with the reason",
+              file=sys.stderr)
+        return 1
+    seconds, compiled = time.perf_counter() - start, compiled_here()
+    where = _jit._HERE / "__pycache__"
+    if compiled:
+        print(f"jawlab kernel: compiled {len(compiled)} functions into numba's cache in "
+              f"{seconds:.0f} s ({where})")
+    else:
+        print(f"jawlab kernel: every entry point was already in numba's cache ({where})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
