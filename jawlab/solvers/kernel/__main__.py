@@ -24,20 +24,22 @@ def compile_kernels() -> None:
     joint models share the compiled code (the contact sets are a run-time branch)."""
     from jawlab.model.params import default_params
     from jawlab.model.patterns import activations
-    from jawlab.solvers import kernel
+    from jawlab.solvers.kernel import batch
+    from jawlab.solvers.kernel.layout import pack_params
+    from jawlab.solvers.kernel.sensitivity import ForceSensitivity
 
-    one = kernel.pack_params(default_params(), "M1")[None]
+    one = pack_params(default_params(), "M1")[None]
     two = np.vstack([one, one])
     rows = activations()[-8:]
     for packed in (one, two):
-        kernel.solve_equilibria(packed, rows)
-        kernel._solve_reference(packed, rows)
-        kernel.peak_forces_checked(packed, rows)
-    kernel.peak_forces(two, rows)
+        batch.solve_equilibria(packed, rows)
+        batch._solve_reference(packed, rows)
+        batch.peak_forces_checked(packed, rows)
+    batch.peak_forces(two, rows)
     qpos = np.zeros((1, 7))
     qpos[0, 3] = 1.0
-    kernel.tangent_steps(one, np.zeros(1, dtype=np.int64), rows[:1], qpos, np.zeros((1, 6)))
-    kernel.ForceSensitivity(one[0])(rows[-1])
+    batch.tangent_steps(one, np.zeros(1, dtype=np.int64), rows[:1], qpos, np.zeros((1, 6)))
+    ForceSensitivity(one[0])(rows[-1])
 
 
 def compiled_here() -> list[str]:
@@ -52,10 +54,10 @@ def compiled_here() -> list[str]:
 
 
 def main() -> int:
-    from jawlab import interrupts
+    from jawlab.interrupts import install, starting
 
-    interrupts.install("jawlab kernel", owned=True)
-    interrupts.starting()  # Ctrl-C: exit 130 with one line (nothing is half-written)
+    install("jawlab kernel", owned=True)
+    starting()  # Ctrl-C: exit 130 with one line (nothing is half-written)
     from jawlab.solvers.kernel import _jit
 
     start = time.perf_counter()

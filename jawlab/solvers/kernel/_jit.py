@@ -38,9 +38,10 @@ _JAWLAB = _HERE.parent.parent
 #: Modules outside this package whose values the compiled code holds as constants (the
 #: rotation limit; the number of actuators) ...
 BAKED_IN = ("jawlab.solvers.checks", "jawlab.model.patterns")
-#: ... and those the package uses from Python only (packing, checks, errors), which
-#: need no stamp.
-PYTHON_ONLY = ("jawlab.model.directions", "jawlab.model.params", "jawlab.solvers.result")
+#: ... and those the package uses from Python only (packing, checks, errors, and the
+#: interrupt handling of ``python -m jawlab.solvers.kernel``), which need no stamp.
+PYTHON_ONLY = ("jawlab.interrupts", "jawlab.model.directions", "jawlab.model.params",
+               "jawlab.solvers.result")
 #: Every source the stamp covers: the package's files and :data:`BAKED_IN`.
 SOURCES = tuple(sorted(_HERE.glob("*.py"))) + tuple(
     _JAWLAB.joinpath(*name.split(".")[1:]).with_suffix(".py") for name in BAKED_IN)
