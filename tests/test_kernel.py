@@ -460,7 +460,9 @@ for params in (default_params(), load_params(None, ['tmj.model="unilateral"'])):
 kernel.ForceSensitivity(kernel.pack_params(default_params(), "M1"))(activations()[200])
 """
 
-#: Prints the kernel's entry points that this process compiled rather than loaded.
+#: Prints the kernel's entry points that this process compiled rather than loaded (written
+#: here, not taken from jawlab.solvers.kernel.__main__.compiled_here: the test does not
+#: trust the code it checks).
 _COMPILED_HERE = """
 import sys
 from numba.core.registry import CPUDispatcher
@@ -493,8 +495,10 @@ def test_compiled_and_cached_kernels_give_the_same_bits(tmp_path):
     runs, printed = [], ""
     for name, script in scripts.items():
         path = tmp_path / f"{name}.npy"
-        printed = subprocess.run([sys.executable, "-c", script, str(path)], env=env, check=True,
-                                 timeout=600, capture_output=True, text=True).stdout
+        run = subprocess.run([sys.executable, "-c", script, str(path)], env=env, timeout=600,
+                             capture_output=True, text=True)
+        assert run.returncode == 0, f"{name}: {run.stderr[-3000:]}"
+        printed = run.stdout
         runs.append(np.load(path))
     assert any((tmp_path / "cache").rglob("*.nbc"))  # the second run had a cache to load
     assert np.array_equal(runs[0], runs[1], equal_nan=True)

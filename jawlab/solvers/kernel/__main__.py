@@ -64,9 +64,10 @@ def main() -> int:
     try:
         compile_kernels()
     except Exception as err:  # one line, never a traceback: this runs inside `make venv`
-        print(f"jawlab kernel: could not compile here ({type(err).__name__}: {err}); "
-              "solving will compile on first use, or fail there with the reason",
-              file=sys.stderr)
+        print(f"jawlab kernel: numba could not compile the kernel here ({type(err).__name__}: "
+              f"{err}); every analysis that solves with it would fail alike (the traceback: "
+              "python -c 'from jawlab.solvers.kernel.__main__ import compile_kernels; "
+              "compile_kernels()')", file=sys.stderr)
         return 1
     seconds, compiled = time.perf_counter() - start, compiled_here()
     where = _jit._HERE / "__pycache__"
