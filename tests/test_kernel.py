@@ -504,3 +504,29 @@ def test_compiled_and_cached_kernels_give_the_same_bits(tmp_path):
     assert np.array_equal(runs[0], runs[1], equal_nan=True)
     last = printed.strip().splitlines()[-1]
     assert last == "compiled here:", last
+
+
+
+def test_the_compile_step_says_one_line_and_fails_in_one():
+    """``python -m jawlab.solvers.kernel`` (``make venv``'s step): one line on success
+    (here the cache is warm, or is filled now), and exit 1 with one line, no traceback, when
+    numba cannot compile."""
+    import subprocess
+    import sys
+
+    ok = subprocess.run([sys.executable, "-m", "jawlab.solvers.kernel"], capture_output=True,
+                        text=True, timeout=600)
+    assert ok.returncode == 0, ok.stderr
+    assert len(ok.stdout.splitlines()) == 1 and ok.stdout.startswith("jawlab kernel: ")
+    assert not ok.stderr
+    broken = ("import sys\n"
+              "import jawlab.solvers.kernel.__main__ as step\n"
+              "def compile_kernels():\n"
+              "    raise RuntimeError('LLVM ERROR: out of registers')\n"
+              "step.compile_kernels = compile_kernels\n"
+              "sys.exit(step.main())\n")
+    failed = subprocess.run([sys.executable, "-c", broken], capture_output=True, text=True,
+                            timeout=600)
+    assert failed.returncode == 1 and not failed.stdout
+    assert len(failed.stderr.splitlines()) == 1, failed.stderr
+    assert "numba could not compile" in failed.stderr and "out of registers" in failed.stderr
