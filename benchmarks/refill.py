@@ -39,6 +39,7 @@ from jawlab.solvers.kernel.convergence import MAX_ITER, STEP_TOL
 from jawlab.solvers.kernel.fast import _CHORD_RATIO, _assemble
 from jawlab.solvers.kernel.forces import _spring_force
 from jawlab.solvers.kernel.layout import _BITE_POINT, _CONDYLE_LEFT, _CONDYLE_RIGHT, _G_FORCE
+from jawlab.solvers.kernel.pose import _quat_to_mat
 
 W = B.W
 P_IT = B.N_BLOCK_INT  # per lane: steps its row has taken
@@ -59,9 +60,10 @@ def _record(S, P, v, T, ROT, STATUS):
 
 
 @njit
-def _fill(geom, lin, activation, S, P, v, j, act, flat, T, ROT, STATUS):
+def _fill(geom, lin, activation, S, P, v, j, act, flat, unloaded, T, ROT, STATUS):
     """Rows j, j + 1, .. into free lane v until one needs steps; the next row not taken.
-    A row's start is the kernel's: unloaded pose, assembled wrench and Jacobian."""
+    A row's start is the kernel's: unloaded pose (``unloaded``: its rotation matrix),
+    assembled wrench and Jacobian."""
     n = activation.shape[0]
     while j < n:
         for k in range(8):
@@ -73,16 +75,8 @@ def _fill(geom, lin, activation, S, P, v, j, act, flat, T, ROT, STATUS):
         S[B._B_Q + v] = 1.0
         for i in range(1, 4):
             S[B._B_Q + i * W + v] = 0.0
-        w, x, y, z = 1.0, 0.0, 0.0, 0.0  # _block_rot's arithmetic at the unloaded pose
-        S[B._B_R + v] = 1.0 - 2.0 * (y * y + z * z)
-        S[B._B_R + W + v] = 2.0 * (x * y - w * z)
-        S[B._B_R + 2 * W + v] = 2.0 * (x * z + w * y)
-        S[B._B_R + 3 * W + v] = 2.0 * (x * y + w * z)
-        S[B._B_R + 4 * W + v] = 1.0 - 2.0 * (x * x + z * z)
-        S[B._B_R + 5 * W + v] = 2.0 * (y * z - w * x)
-        S[B._B_R + 6 * W + v] = 2.0 * (x * z - w * y)
-        S[B._B_R + 7 * W + v] = 2.0 * (y * z + w * x)
-        S[B._B_R + 8 * W + v] = 1.0 - 2.0 * (x * x + y * y)
+        for i in range(9):
+            S[B._B_R + i * W + v] = unloaded[i]
         _assemble(lin, act, flat)
         for i in range(42):
             S[B._B_JAC + i * W + v] = flat[i]
@@ -109,6 +103,8 @@ def _stream(geom, lin, activation, S, P, a, perm, act, free_min, T, ROT, STATUS)
     """Every row of one set through W lanes, a free lane refilled once free_min lanes are
     free (or none is live); returns the lane-iterations (W per iteration)."""
     flat = np.empty(42)
+    unloaded = np.empty(9)
+    _quat_to_mat(np.array([1.0, 0.0, 0.0, 0.0]), unloaded)  # block._block_rot's arithmetic
     for v in range(W):
         S[B._B_LIVE + v] = 0.0
         P[P_ROW + v] = -1
@@ -123,7 +119,8 @@ def _stream(geom, lin, activation, S, P, a, perm, act, free_min, T, ROT, STATUS)
     P[B._P_PIVOTED] = 0
     nxt = 0
     for v in range(W):
-        nxt = _fill(geom, lin, activation, S, P, v, nxt, act, flat, T, ROT, STATUS)
+        nxt = _fill(geom, lin, activation, S, P, v, nxt, act, flat, unloaded, T, ROT,
+                         STATUS)
     iterations = 0
     while True:
         live = 0
@@ -179,7 +176,8 @@ def _stream(geom, lin, activation, S, P, a, perm, act, free_min, T, ROT, STATUS)
                 if S[B._B_LIVE + v] == 0.0:
                     if P[P_ROW + v] >= 0:
                         _record(S, P, v, T, ROT, STATUS)
-                    nxt = _fill(geom, lin, activation, S, P, v, nxt, act, flat, T, ROT, STATUS)
+                    nxt = _fill(geom, lin, activation, S, P, v, nxt, act, flat, unloaded, T,
+                                ROT, STATUS)
     return iterations * W
 
 

@@ -509,8 +509,8 @@ def test_compiled_and_cached_kernels_give_the_same_bits(tmp_path):
 
 def test_the_compile_step_says_one_line_and_fails_in_one():
     """``python -m jawlab.solvers.kernel`` (``make venv``'s step): one line on success
-    (here the cache is warm, or is filled now), and exit 1 with one line, no traceback, when
-    numba cannot compile."""
+    (here the cache is warm, or is filled now), exit 1 with one line, no traceback, when
+    numba cannot compile, and exit 2 with one line naming a stray argument."""
     import subprocess
     import sys
 
@@ -530,3 +530,7 @@ def test_the_compile_step_says_one_line_and_fails_in_one():
     assert failed.returncode == 1 and not failed.stdout
     assert len(failed.stderr.splitlines()) == 1, failed.stderr
     assert "numba could not compile" in failed.stderr and "out of registers" in failed.stderr
+    stray = subprocess.run([sys.executable, "-m", "jawlab.solvers.kernel", "--all"],
+                           capture_output=True, text=True, timeout=600)
+    assert stray.returncode == 2 and not stray.stdout
+    assert len(stray.stderr.splitlines()) == 1 and "--all" in stray.stderr

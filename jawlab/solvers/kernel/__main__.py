@@ -6,7 +6,8 @@ kernels, two at a time, and their worker processes; tests started beside them) e
 compiled the same functions from source at once, tens of seconds of CPU each, before any
 of them had written the cache.  Prints one line: how many functions it compiled, in how
 many seconds, and where the cache is (or that there was nothing to compile).  Exit status 1,
-with one line, if numba cannot compile the kernel here; 130 on Ctrl-C.
+with one line, if numba cannot compile the kernel here; 2 if given any argument; 130 on
+Ctrl-C.
 """
 
 from __future__ import annotations
@@ -18,10 +19,11 @@ import numpy as np
 
 
 def compile_kernels() -> None:
-    """Solve a few cases through every compiled entry point (one parameter set and two,
-    the fast path and plain Newton, the fused peaks, MuJoCo's tangent steps, the
-    optimisers' sensitivities), which compiles each or loads it from the cache.  The
-    joint models share the compiled code (the contact sets are a run-time branch)."""
+    """Solve a few cases through every compiled entry point (the solve of one parameter set
+    and of several, the fused peaks, MuJoCo's tangent steps, the optimisers'
+    sensitivities), which compiles each or loads it from the cache.  Plain Newton and the
+    joint models share that compiled code (run-time branches), so need no call of their
+    own."""
     from jawlab.model.params import default_params
     from jawlab.model.patterns import activations
     from jawlab.solvers.kernel import batch
@@ -31,10 +33,8 @@ def compile_kernels() -> None:
     one = pack_params(default_params(), "M1")[None]
     two = np.vstack([one, one])
     rows = activations()[-8:]
-    for packed in (one, two):
-        batch.solve_equilibria(packed, rows)
-        batch._solve_reference(packed, rows)
-        batch.peak_forces_checked(packed, rows)
+    batch.solve_equilibria(one, rows)  # one set: solved in this thread
+    batch.solve_equilibria(two, rows)  # several: numba's parallel loop
     batch.peak_forces(two, rows)
     qpos = np.zeros((1, 7))
     qpos[0, 3] = 1.0
@@ -53,7 +53,11 @@ def compiled_here() -> list[str]:
                   if isinstance(f, CPUDispatcher) and sum(f.stats.cache_misses.values()))
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv:
+        print(f"jawlab kernel: takes no arguments, got {' '.join(argv)!r}", file=sys.stderr)
+        return 2
     from jawlab.interrupts import install, starting
 
     install("jawlab kernel", owned=True)
