@@ -71,6 +71,10 @@ NOT_RERUN = ("provenance", "api")
 #: The solver of every page's design under a contrast (a page without a ``solver``
 #: parameter is left as it is; the validation page runs every solver whatever it says).
 SOLVER = "kernel"
+#: Worker processes of every page's local executor: one, in the page's own kernel.  The
+#: pages run two at a time, so a pool per page only added its start-up and its imports
+#: to cores already busy (one contrast's pages: 89 s, and 76 s with one worker each).
+WORKERS = 1
 
 
 @dataclass
@@ -151,6 +155,7 @@ def _execute(names: list[str], contrast: str) -> None:
         declared = notebook_params.notebook_parameters(src)
         values = {"overrides": list(CONTRASTS[contrast]),
                   **({"solver": SOLVER} if "solver" in declared else {}),
+                  **({"workers": WORKERS} if "workers" in declared else {}),
                   **{k: v for k, v in SMALL.get(n, {}).items() if k in declared}}
         jobs.append((src, folder / n / f"{n}.ipynb", values))
     execution.execute_all(jobs, execution.default_workers(len(jobs)),

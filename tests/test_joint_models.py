@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 
 from jawlab.errors import ParameterError
+from jawlab.experiments.execute import LocalExecutor
 from jawlab.model.compiled import rotvec_to_quat
 from jawlab.model.params import default_params, load_params
 from jawlab.model.patterns import activations
@@ -258,15 +259,12 @@ def test_mujoco_dynamic_settles_only_where_the_kernel_finds_an_equilibrium(unila
     assert (dyn.tmj_left[both, 1] >= 0).all() and (dyn.tmj_right[both, 1] >= 0).all()
 
 
-@pytest.mark.parametrize("argv", [
-    ["sensitivity", "sobol", "--n", "8", "--solver", "static"],
-    ["notebook", "peaks", "--no-html"]])
+@pytest.mark.parametrize("argv", [["notebook", "peaks", "--no-html"]])
 def test_analyses_not_yet_taking_a_joint_model_refuse_it_in_one_line(argv, tmp_path, capsys):
-    """Only peaks, equilibria, the exported model, the tooth sweep, the muscle
-    contributions, the stiffness demonstration, the sensitivity analyses (the global ones
-    with the kernel) and the optimisers take a one-sided joint so far; every other command refuses it before any
-    solving (exit 2), where it failed deep in its store or answered without saying that
-    some patterns had no equilibrium."""
+    """Every command takes a one-sided joint but the book's chapters written for the
+    paper's spring (all but the joint chapter), which refuse it before any kernel starts
+    (exit 2), where they would have answered without saying that some patterns had no
+    equilibrium."""
     from jawlab import cli
 
     status = cli.main([*argv, "--set", 'tmj.model="unilateral"', "-o", str(tmp_path / "out")])
@@ -348,6 +346,50 @@ def test_global_peaks_are_the_maxima_over_the_patterns_with_an_equilibrium(unila
     _, none = gsa.evaluate_counted(default_params(), "P4", X, factors=factors,
                                    store_root=tmp_path, identity={"t": "s"})
     assert none is None
+
+
+@pytest.mark.parametrize("tooth", ["I1", "P4"])
+def test_the_global_peaks_of_mujoco_static_are_the_kernels(unilateral, tooth, tmp_path):
+    """The global analyses with MuJoCo static under the one-sided joint (each sample row's
+    parameter set solved over the 256 patterns, once per contact set, through the case
+    runner) give the kernel's outputs on the same parameter sets to 0.01 N, the solvers'
+    cross-check, and the same count of patterns with no equilibrium in every row.
+
+    The count of patterns with several is not compared: it includes far roots of a free
+    contact set that Newton reaches only after tens of steps, and whether it does depends
+    on rounding (at P4 here, pattern 44: set 2 reaches after 47 steps a root 45 degrees
+    turned with the free condyle 4.9 cm from its fossa in the kernel, not in MuJoCo
+    static, nor in the kernel given the sample's packed vectors, 1e-17 m away).  The first
+    set's forces, those reported, are the same."""
+    from jawlab.experiments import global_sensitivity as gsa
+    from jawlab.experiments.cases import solve_cases
+
+    factors = gsa.factors_for("paper")
+    X = gsa.sample("sobol", gsa.problem(factors), n=2, seed=7)[:6]
+    one = LocalExecutor(1, quiet=True)
+    cases = [(gsa.apply_row(unilateral, row, factors), tooth) for row in X]
+    ours = solve_cases(cases, solver="kernel", executor=one, store_root=tmp_path / "k")
+    Y_k = ours.peaks().reshape(len(X), len(gsa.OUTPUTS))
+    none_k = (ours.equilibrium == 1).sum(axis=1)
+    Y_s, counts_s = gsa.evaluate_counted(unilateral, tooth, X, factors=factors, solver="static",
+                                         executor=one, store_root=tmp_path)
+    assert counts_s.shape == (len(X), 2) and (none_k > 0).all()  # patterns are left out
+    np.testing.assert_array_equal(counts_s[:, 0], none_k)
+    assert np.abs(Y_s - Y_k).max() <= 0.01
+    # Read back from the store: the same outputs and counts, nothing solved again.
+    again = gsa.evaluate_counted(unilateral, tooth, X, factors=factors, solver="static",
+                                 executor=_Refusing(), store_root=tmp_path)
+    np.testing.assert_array_equal(again[0], Y_s)
+    np.testing.assert_array_equal(again[1], counts_s)
+
+
+class _Refusing:
+    """An executor that fails the test if asked to run anything."""
+
+    workers = 1
+
+    def run(self, fn, tasks, on_result, desc=""):
+        raise AssertionError(f"{desc}: solved again instead of read from the store")
 
 
 def test_a_design_whose_jaw_opens_under_every_pattern_is_refused(unilateral, monkeypatch,

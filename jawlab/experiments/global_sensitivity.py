@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from jawlab.errors import NotSettledError, ParameterError
+from jawlab.errors import NotSettledError
 from jawlab.experiments import progress
 from jawlab.experiments.sobol_bootstrap import first_and_total
 from jawlab.experiments.store import (
@@ -273,8 +273,9 @@ def evaluate_counted(base: JawParams, tooth: str, X: np.ndarray, *,
     so an interrupted analysis resumes.  Rows keep their order.  ``solver``: the compiled
     kernel (default; peaks fused with the solve) or any other registered solver, which
     solves each row's parameter set over the 256 patterns through the experiments'
-    case runner (cross-checks; far slower; the spring joint only).  A row none of whose
-    patterns has an equilibrium is refused (NotSettledError): it has no peaks.
+    case runner (cross-checks; far slower), its counts from that solver's own verdict on
+    each pattern.  A row none of whose patterns has an equilibrium is refused
+    (NotSettledError): it has no peaks.
     """
     from jawlab.experiments.execute import default_executor
     from jawlab.solvers import domain, registry
@@ -292,17 +293,21 @@ def evaluate_counted(base: JawParams, tooth: str, X: np.ndarray, *,
                              lambda p: registry.packed_outside(p, tooth))
     counted = base.tmj_model != "spring"
     if solver != "kernel":
-        if counted:
-            raise ParameterError(
-                f"tmj.model: {base.tmj_model!r} is not yet supported by the global analyses "
-                f"with solver {solver!r} (their peaks over patterns some of which have no "
-                "equilibrium come from the compiled kernel); use --solver kernel")
         from jawlab.experiments.cases import solve_cases
+        from jawlab.solvers.result import EQ_NONE, EQ_SEVERAL
 
         cases = [(apply_row(base, row, factors), tooth) for row in _check_rows(X, factors)]
         res = solve_cases(cases, solver=solver, executor=executor, store_root=store_root,
                           kind="global-cases", desc="global sensitivity")
-        return res.peaks().reshape(len(cases), len(OUTPUTS)), None
+        if not counted:
+            return res.peaks().reshape(len(cases), len(OUTPUTS)), None
+        # The counts the kernel returns with its peaks, from the solver's own verdict on
+        # every pattern (its active sets: a pattern with none has no forces in its peaks).
+        counts = np.column_stack([(res.equilibrium == code).sum(axis=1)
+                                  for code in (EQ_NONE, EQ_SEVERAL)]).astype(np.float64)
+        if (counts[:, 0] >= len(activations())).any():
+            raise _refuse_open_jaw(base, tooth, counts)
+        return res.peaks().reshape(len(cases), len(OUTPUTS)), counts
     executor = executor or default_executor(solver)  # the kernel: in this process
     threads = 1 if getattr(executor, "workers", 1) > 1 else None
     chunks = [packed[i : i + chunk_rows] for i in range(0, len(packed), chunk_rows)]
