@@ -394,6 +394,10 @@ MAX_EQUILIBRIA_ONE_BY_ONE = 1 << 24
 #: packed parameter vector, its 15 outputs, and the sampler's copies (about three).
 _ROW_BYTES_PER_INPUT = 3 * 8
 _ROW_BYTES_FIXED = 8 * (41 + 2 * 15)
+#: ... and, with a solver other than the kernel, what the case runner keeps of each row:
+#: its 256 patterns' forces at the food and both joints, poses and equilibrium codes, and
+#: the row's parameter set (its object and canonical JSON, about 16 KiB).
+_ROW_BYTES_ONE_BY_ONE = 8 * 256 * (3 * 3 + 7 + 1) + 16 * 1024
 
 
 _ALLOW_LARGE = (f"run more than the cap of equilibria ({MAX_EQUILIBRIA:.3g} on the kernel, "
@@ -449,6 +453,19 @@ def _check_size(option: str, rows: int, inputs: int, teeth: int, allow_large: bo
                          "give a smaller value, or --allow-large to run it anyway")
 
 
+def _check_global_size(option: str, rows: int, inputs: int, teeth: int,
+                       args: argparse.Namespace) -> None:
+    """:func:`_check_size` of a global analysis with ``args.solver``: the compiled kernel
+    keeps each row's peaks only; any other solver solves each row's parameter set through
+    the case runner, which keeps every pattern's equilibrium (and has the one-by-one cap)."""
+    if args.solver == "kernel":
+        _check_size(option, rows, inputs, teeth, args.allow_large)
+        return
+    _check_size(option, rows, inputs, teeth, args.allow_large, cap=MAX_EQUILIBRIA_ONE_BY_ONE,
+                memory=rows * (_ROW_BYTES_PER_INPUT * inputs + _ROW_BYTES_FIXED
+                               + _ROW_BYTES_ONE_BY_ONE))
+
+
 def _global_teeth(params: JawParams, args: argparse.Namespace) -> tuple[list[Tooth], bool]:
     """``--tooth``: the teeth checked, and whether several were asked for (``all`` or a
     list: each table has a tooth column first) rather than one."""
@@ -502,15 +519,14 @@ def cmd_sensitivity_global(args: argparse.Namespace) -> None:
     if args.method == "morris":
         n = args.r
         if n >= 2:
-            _check_size(f"--r {n}", n * (d + 1), d, count, args.allow_large)
+            _check_global_size(f"--r {n}", n * (d + 1), d, count, args)
     else:
         n = _sobol_n(args.n, "--n")
         if n == "auto":
             n_max = _sobol_n(args.n_max, "--n-max")
-            _check_size(f"--n-max {n_max}", n_max * (d + 2), d, count, args.allow_large)
+            _check_global_size(f"--n-max {n_max}", n_max * (d + 2), d, count, args)
             return _sobol_auto(args, params, teeth, several, factors)
-        _check_size(f"--n {n}", n * (2 * d + 2 if second else d + 2), d, count,
-                    args.allow_large)
+        _check_global_size(f"--n {n}", n * (2 * d + 2 if second else d + 2), d, count, args)
     try:
         gsa.sample(args.method, gsa.problem(factors), n=n, seed=args.seed, second_order=second)
     except ValueError as exc:

@@ -230,6 +230,29 @@ def test_an_oversize_one_at_a_time_run_is_refused_before_it_starts(tmp_path, cap
     assert f"{cli.MAX_EQUILIBRIA_ONE_BY_ONE:.3g}" in lines[0], lines
 
 
+@pytest.mark.parametrize("solver", ["static", "dynamic"])
+def test_a_global_analysis_one_by_one_has_the_one_by_one_cap(solver, tmp_path, capsys,
+                                                             monkeypatch):
+    """Sobol' N = 8192 is 6.5e7 equilibria: under the kernel's cap, over the cap of the
+    solvers that take each sample row's parameter set through the case runner (the MuJoCo
+    solvers), which are refused before anything is solved; N = 65536 would not fit in
+    memory there (the case runner keeps every pattern's equilibrium) and is refused as such
+    whatever --allow-large says."""
+    _no_solving(monkeypatch)
+    status, lines = run_cli(["sensitivity", "sobol", "--n", "8192", "--solver", solver,
+                             "-o", str(tmp_path / "o"), "--cache", str(tmp_path / "c")], capsys)
+    assert status == 2 and len(lines) == 1, lines
+    assert lines[0].startswith("jawlab: error: --n 8192:"), lines
+    assert f"cap of {cli.MAX_EQUILIBRIA_ONE_BY_ONE:.3g}" in lines[0] and "--allow-large" in lines[0]
+    monkeypatch.setattr(cli, "_available_memory", lambda: 8 << 30)  # 8 GiB free
+    status, lines = run_cli(["sensitivity", "sobol", "--n", "65536", "--solver", solver,
+                             "--allow-large", "-o", str(tmp_path / "o"),
+                             "--cache", str(tmp_path / "c")], capsys)
+    assert status == 2 and len(lines) == 1, lines
+    assert "of memory" in lines[0] and "8 GiB available" in lines[0], lines
+    assert not (tmp_path / "o").exists()
+
+
 def test_an_oversize_optimiser_run_is_refused_before_it_starts(tmp_path, capsys, monkeypatch):
     fractions = ",".join(f"{0.01 + i * 0.98 / 9999:.6f}" for i in range(10_000))
     _no_solving(monkeypatch)
