@@ -353,7 +353,10 @@ def test_the_global_peaks_of_mujoco_static_are_the_kernels(unilateral, tooth, tm
     """The global analyses with MuJoCo static under the one-sided joint (each sample row's
     parameter set solved over the 256 patterns, once per contact set, through the case
     runner) give the kernel's outputs on the same parameter sets to 0.01 N, the solvers'
-    cross-check, and the same count of patterns with no equilibrium in every row.
+    cross-check, and the same count of patterns with no equilibrium in every row - on these
+    rows.  Not on every row: where a contact set's only consistent root is a far one, one
+    solver's Newton may reach it and the other's not (a hostile run found 2 of 60 Morris
+    rows at I1 one pattern apart, and at M1 one row whose peak moved 8.1 N).
 
     The count of patterns with several is not compared: it includes far roots of a free
     contact set that Newton reaches only after tens of steps, and whether it does depends
@@ -394,6 +397,9 @@ class _Refusing:
 
 def test_a_design_whose_jaw_opens_under_every_pattern_is_refused(unilateral, monkeypatch,
                                                                  tmp_path):
+    """A sample row none of whose patterns has an equilibrium has no peaks: the analysis is
+    refused naming how many rows (it was refused by the results store instead, which takes
+    no -inf peaks, with a message about a chunk that came back as no result)."""
     from jawlab.errors import NotSettledError
     from jawlab.experiments import global_sensitivity as gsa
     from jawlab.solvers import registry
@@ -402,7 +408,8 @@ def test_a_design_whose_jaw_opens_under_every_pattern_is_refused(unilateral, mon
 
     def opened(packed, activation, threads=None):
         peaks, code, counts = real(packed, activation, threads=threads)
-        counts[0, 0] = len(activation)  # the first row: no pattern has an equilibrium
+        counts[0, 0] = len(activation)  # the first row: no pattern has an equilibrium,
+        peaks[0] = -np.inf  # so no peaks, as the kernel returns them (the store takes none)
         return peaks, code, counts
 
     monkeypatch.setattr(registry, "kernel_peaks_counted", opened)

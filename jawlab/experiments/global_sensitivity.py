@@ -180,6 +180,10 @@ def peak_chunk(task: PeakChunk) -> dict[str, np.ndarray]:
     out = {"peaks": peaks, "outside": outside.astype(np.float64)}
     if task.counted:
         out["no_equilibrium"], out["several"] = counts[:, 0], counts[:, 1]
+        # A row none of whose patterns has an equilibrium has no peaks (-inf here), and
+        # the analysis refuses it, naming how many rows, once every chunk is in: a finite
+        # placeholder keeps the chunk storable until then.
+        peaks[counts[:, 0] >= len(activations())] = 0.0
     return out
 
 
