@@ -29,38 +29,12 @@ from numba import njit
 from jawlab.experiments import global_sensitivity as gsa
 from jawlab.model.params import load_params
 from jawlab.model.patterns import activations
-from jawlab.solvers.kernel.convergence import _COS_HALF_MAX, MAX_ITER, STEP_TOL, _settled
-from jawlab.solvers.kernel.forces import _contact_consistent, _wrench
+from jawlab.solvers.kernel.convergence import MAX_ITER
+from jawlab.solvers.kernel.forces import _contact_consistent
 from jawlab.solvers.kernel.layout import _N_GEOM, _expand, _set_contact, pack_params
-from jawlab.solvers.kernel.pose import _quat_to_mat, _rotate_world
-from jawlab.solvers.kernel.reference import _newton_reference, _solve6
+from jawlab.solvers.kernel.reference import _newton_from, _newton_reference
 
 PER_STAGE = 20  # Newton steps a stage may take
-
-
-@njit
-def _newton_from(geom, act, max_iter, t, q, rot, g, jac, dx):
-    """Plain Newton from the pose ``(t, q)`` given (the reference's steps and tests)."""
-    _quat_to_mat(q, rot)
-    for it in range(max_iter):
-        _wrench(geom, act, t, rot, g, jac, True)
-        if _settled(g):
-            return it if abs(q[0]) >= _COS_HALF_MAX else -1
-        if not _solve6(jac, g, dx):
-            return -1
-        t[0] += dx[0]
-        t[1] += dx[1]
-        t[2] += dx[2]
-        _rotate_world(q, dx[3], dx[4], dx[5])
-        _quat_to_mat(q, rot)
-        step = 0.0
-        for i in range(6):
-            step = max(step, abs(dx[i]))
-        if not step < np.inf:
-            return -1
-        if step < STEP_TOL:
-            return it + 1 if abs(q[0]) >= _COS_HALF_MAX else -1
-    return -1
 
 
 @njit

@@ -64,6 +64,14 @@ def _newton_reference(geom, act, max_iter, t, q, rot, g, jac, dx):
     for i in range(3):
         t[i] = 0.0
     q[0], q[1], q[2], q[3] = 1.0, 0.0, 0.0, 0.0
+    return _newton_from(geom, act, max_iter, t, q, rot, g, jac, dx)
+
+
+@njit(cache=True, _nrt=False)
+def _newton_from(geom, act, max_iter, t, q, rot, g, jac, dx):
+    """:func:`_newton_reference` from the pose ``(t, q)`` given instead of the unloaded one
+    (``benchmarks/unilateral_continuation.py`` starts each stage from the last one's root);
+    the same steps, tests and return value."""
     _quat_to_mat(q, rot)
     step = np.inf
     for it in range(max_iter):
