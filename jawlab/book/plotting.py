@@ -1,4 +1,4 @@
-"""Figures of the book, drawn with matplotlib and seaborn.
+"""Figures of the book, drawn with matplotlib (and seaborn's heatmaps and histograms).
 
 Fig. 1 is drawn from the compiled MuJoCo model itself: :mod:`jawlab.model.drawing`
 reads the world positions of its sites, tendons and geoms after ``mj_forward``, and
@@ -51,11 +51,44 @@ AXIS_LABELS = {
 }
 
 
+#: seaborn's ``set_theme(context="notebook", style="whitegrid", font_scale=0.95)`` (seaborn
+#: 0.13), the book's look since its first figure, as the matplotlib settings it makes.
+#: Written out rather than called: importing seaborn imports scipy.stats, two seconds of
+#: every page's start-up, for pages that draw no seaborn plot.  ``image.cmap`` is left at
+#: matplotlib's: seaborn's "rocket" exists only once seaborn is imported, and every map
+#: the book draws names its colours.  ``tests/test_plotting.py`` holds this to seaborn's.
+SEABORN_THEME: dict[str, object] = {
+    "axes.axisbelow": True, "axes.edgecolor": ".8", "axes.grid": True,
+    "axes.labelcolor": ".15", "axes.labelsize": 12 * 0.95, "axes.linewidth": 1.25,
+    "axes.titlesize": 12 * 0.95,
+    "font.sans-serif": ["Arial", "DejaVu Sans", "Liberation Sans", "Bitstream Vera Sans",
+                        "sans-serif"],
+    "font.size": 12 * 0.95, "grid.color": ".8", "grid.linewidth": 1.0,
+    "legend.fontsize": 11 * 0.95, "legend.title_fontsize": 12 * 0.95,
+    "lines.solid_capstyle": "round", "patch.edgecolor": "w", "patch.force_edgecolor": True,
+    "text.color": ".15", "xtick.bottom": False, "xtick.color": ".15",
+    "xtick.labelsize": 11 * 0.95, "xtick.major.size": 6.0, "xtick.major.width": 1.25,
+    "xtick.minor.size": 4.0, "xtick.minor.width": 1.0, "ytick.color": ".15",
+    "ytick.labelsize": 11 * 0.95, "ytick.left": False, "ytick.major.size": 6.0,
+    "ytick.major.width": 1.25, "ytick.minor.size": 4.0, "ytick.minor.width": 1.0,
+}
+#: seaborn's "deep" palette: the colour cycle, and the colours its ``color_codes`` give
+#: matplotlib's one-letter names ("b", "g", "r", "m", "y", "c"; "k" a near black).
+DEEP = ("#4C72B0", "#DD8452", "#55A868", "#C44E52", "#8172B3", "#937860", "#DA8BC3",
+        "#8C8C8C", "#CCB974", "#64B5CD")
+DEEP_CODES = {"b": DEEP[0], "g": DEEP[2], "r": DEEP[3], "m": DEEP[4], "y": DEEP[8],
+              "c": DEEP[9], "k": (0.1, 0.1, 0.1)}
+
+
 def set_style() -> None:
     """The book's figure style; inline figures as SVG (sharp at any zoom, no fonts needed)."""
-    import seaborn as sns
+    from cycler import cycler
+    from matplotlib.colors import colorConverter, to_rgb
 
-    sns.set_theme(context="notebook", style="whitegrid", font_scale=0.95)
+    plt.rcParams.update(SEABORN_THEME)
+    plt.rcParams["axes.prop_cycle"] = cycler("color", [to_rgb(c) for c in DEEP])
+    for code, colour in DEEP_CODES.items():
+        colorConverter.colors[code] = to_rgb(colour)
     plt.rcParams.update({
         "figure.dpi": 100,
         "savefig.dpi": 150,

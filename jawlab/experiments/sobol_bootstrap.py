@@ -21,7 +21,6 @@ kept whichever came first).  Here every integer seed, 0 included, is a seed.
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import norm
 
 #: SALib's threshold below which a variance or a range counts as zero.
 _EPS = np.finfo(float).eps
@@ -48,6 +47,10 @@ def first_and_total(Y: np.ndarray, num_vars: int, *, num_resamples: int,
         raise ValueError(f"conf_level must be between 0 and 1, got {conf_level}")
     n = Y.shape[0] // step
     resample = np.random.default_rng(seed).integers(n, size=(n, num_resamples))
+    # scipy.stats here, not at the top: it is a second of start-up (mostly parsing its
+    # distributions' docstrings) for every process that imports jawlab.experiments.
+    from scipy.stats import norm
+
     z = norm.ppf(0.5 + conf_level / 2)
     out = {k: np.zeros((Y.shape[1], num_vars)) for k in ("S1", "S1_conf", "ST", "ST_conf")}
     for o in range(Y.shape[1]):

@@ -25,7 +25,6 @@ from dataclasses import dataclass
 import mujoco
 import mujoco.rollout
 import numpy as np
-from scipy.optimize import minimize
 
 from jawlab.model.compiled import CompiledJaw, default_threads, per_case, quat_to_mat
 from jawlab.model.params import MUSCLE_NAMES
@@ -208,6 +207,11 @@ def settling_schedule(stiffness: np.ndarray, mass: np.ndarray) -> tuple[np.ndarr
 
     def cost(x: np.ndarray) -> float:
         return float(min(steps_per_decade(stiffness, mass, *schedule(x)).max(), 1e3))
+
+    # Imported here, not at the top: scipy.optimize is 0.5 s of every process's start-up
+    # (each notebook kernel, worker and CLI call imports this module), and only a
+    # dynamic solve needs it.
+    from scipy.optimize import minimize
 
     best = minimize(cost, np.log([0.5, 0.5, 2.0]), method="Nelder-Mead",
                     options={"maxiter": 600, "xatol": 1e-2, "fatol": 1e-2})

@@ -7,7 +7,6 @@ from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
-from scipy.optimize import minimize
 
 from jawlab.errors import NotSettledError
 from jawlab.experiments.optimize.search import (
@@ -20,6 +19,7 @@ from jawlab.experiments.optimize.search import (
     _reference,
     _Search,
     _starts,
+    minimize,
 )
 from jawlab.model.directions import free_components
 from jawlab.model.params import JawParams

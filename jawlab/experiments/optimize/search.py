@@ -19,7 +19,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.optimize import minimize
 
 from jawlab.errors import NotSettledError
 from jawlab.model.params import JawParams
@@ -28,6 +27,16 @@ from jawlab.solvers import kernel
 from jawlab.solvers.kernel import ForceSensitivity
 from jawlab.solvers.registry import solve_cases_now
 from jawlab.solvers.result import EQ_NONE
+
+
+def minimize(*args, **kwargs):
+    """:func:`scipy.optimize.minimize`, imported on first use: scipy.optimize is half a
+    second of the start-up of every process that imports jawlab.experiments (each
+    notebook kernel, worker and CLI call), and only the optimisations need it."""
+    from scipy.optimize import minimize as scipy_minimize
+
+    return scipy_minimize(*args, **kwargs)
+
 
 #: The activation columns of every table here, in actuator order.
 ACTIVATION_COLUMNS = tuple(f"a_{name}" for name in ACTUATORS)
