@@ -19,6 +19,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     from jawlab.cli import main as cli_main
 
     code = cli_main(argv, handle_signals=False)
+    # The command is done, but the interpreter's shutdown is still to come (half a second
+    # with the process pools' and numba's exit handlers): a signal in it exits at once with
+    # the one line, not by the signal itself (-2) with none, as the interrupt raised in the
+    # shutdown used to.
+    interrupts.starting()
     if interrupts.interrupted() or code == interrupts.EXIT_INTERRUPTED:
         interrupts.exit_now()  # no interpreter shutdown: nothing left of this run needs it
     return code

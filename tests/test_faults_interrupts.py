@@ -56,6 +56,26 @@ def test_the_console_script_starts_with_the_signal_handling():
 
 
 @pytest.mark.parametrize("sig", sorted(SIGNALS))
+def test_an_interrupt_after_the_work_in_the_shutdown_is_one_line(sig, tmp_path):
+    """A signal once the command has written its output, while the interpreter shuts down
+    (its exit handlers: here one that sends the signal): status 130 and the one line.  It
+    used to raise in the shutdown, and the process died of the signal (-2) saying nothing
+    (a sweep interrupted as it ended)."""
+    import subprocess
+
+    code = ("import atexit, os, signal, sys\n"
+            f"atexit.register(lambda: os.kill(os.getpid(), {int(SIGNALS[sig])}))\n"
+            "from jawlab.__main__ import main\n"
+            f"sys.exit(main(['params', '-o', {str(tmp_path / 'p.toml')!r}]))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    assert (tmp_path / "p.toml").is_file()
+    assert done.returncode == 130, (done.returncode, done.stderr)
+    assert done.stderr.splitlines()[-1:] == ["jawlab: interrupted"], done.stderr
+    assert "Traceback" not in done.stderr and "Exception" not in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize("sig", sorted(SIGNALS))
 @pytest.mark.parametrize("at", [0.2, 1.0])
 def test_an_interrupt_during_the_imports_is_one_line(sig, at):
     """At 0.2 s and 1 s the command is still importing (numpy, pandas, MuJoCo, numba):
