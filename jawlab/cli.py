@@ -126,6 +126,20 @@ def _add_out_dir_option(p: argparse.ArgumentParser, files: str, default: str | N
             f"output folder for {files} (default {default})")
 
 
+def _known_tooth(params: JawParams, name: str, flag: str) -> Tooth:
+    """``name`` checked against the parameters' teeth; unknown, a one-line error naming
+    the option as given (``--tooth XX: unknown tooth (known: ...)``), not the parameter
+    file's table (``teeth.XX``), which the user did not write."""
+    if name not in params.teeth:
+        raise UsageError(f"{flag} {name}: unknown tooth (known: {', '.join(params.teeth)})")
+    return params.bite_point(name)
+
+
+def _one_tooth(params: JawParams, args: argparse.Namespace) -> Tooth:
+    """``--tooth``: one tooth, checked once here."""
+    return _known_tooth(params, args.tooth, _spelling(args, "tooth", "--tooth"))
+
+
 def _teeth(params: JawParams, args: argparse.Namespace) -> list[Tooth]:
     """``--tooth``: ``all`` or a comma-separated list of teeth, each known and given once,
     checked once here."""
@@ -135,7 +149,7 @@ def _teeth(params: JawParams, args: argparse.Namespace) -> list[Tooth]:
     names = [t.strip() for t in text.split(",") if t.strip()]
     if not names:
         raise UsageError(f"{flag}: give 'all' or a comma-separated list such as M1,P3")
-    teeth = [params.bite_point(t) for t in names]
+    teeth = [_known_tooth(params, t, flag) for t in names]
     twice = sorted({t for t in teeth if teeth.count(t) > 1})
     if twice:
         raise UsageError(f"{flag} {text}: {', '.join(twice)} given more than once")
@@ -177,7 +191,7 @@ def cmd_export_mjcf(args: argparse.Namespace) -> None:
     from jawlab.model.mjcf import export_xml
 
     params = _params(args)
-    tooth = params.bite_point(args.tooth)
+    tooth = _one_tooth(params, args)
     _write(export_xml(params, tooth), _out_file(args))
 
 
@@ -196,7 +210,7 @@ def cmd_equilibria(args: argparse.Namespace) -> None:
     from jawlab.experiments.displacement import equilibria_table
 
     params = _params(args)
-    tooth = params.bite_point(args.tooth)
+    tooth = _one_tooth(params, args)
     _check_threads(args)
     output = _out_file(args)
     table = equilibria_table(params, tooth, args.solver, threads=args.threads)
@@ -302,7 +316,7 @@ def cmd_contributions(args: argparse.Namespace) -> None:
     from jawlab.experiments import contributions
 
     params = _params(args)
-    tooth = params.bite_point(args.tooth)
+    tooth = _one_tooth(params, args)
     out = _out_dir(args)
     table, models = contributions(params, tooth=tooth, solver=args.solver,
                                   executor=_executor(args), store_root=args.cache)
@@ -320,7 +334,7 @@ def cmd_stiffness(args: argparse.Namespace) -> None:
     from jawlab.experiments import stiffness_demo
 
     params = _params(args)
-    tooth = params.bite_point(args.tooth)
+    tooth = _one_tooth(params, args)
     out = _out_dir(args)
     table = stiffness_demo(params, tooth, solver=args.solver, executor=_executor(args),
                            store_root=args.cache)
@@ -342,7 +356,7 @@ def cmd_sensitivity_oat(args: argparse.Namespace) -> None:
     from jawlab.paper.compare import with_flags
 
     params = _params(args)
-    tooth = params.bite_point(args.tooth)
+    tooth = _one_tooth(params, args)
     groups = select_groups(args.parameters, _ranges(args))  # ParameterError names the input
     sets, equilibria, memory = oat_size(groups)
     _check_size("--parameters/--ranges", sets, 0, 1, args.allow_large,
@@ -470,7 +484,7 @@ def _global_teeth(params: JawParams, args: argparse.Namespace) -> tuple[list[Too
     """``--tooth``: the teeth checked, and whether several were asked for (``all`` or a
     list: each table has a tooth column first) rather than one."""
     if args.tooth != "all" and "," not in args.tooth:
-        return [params.bite_point(args.tooth)], False
+        return [_one_tooth(params, args)], False
     return _teeth(params, args), True
 
 
@@ -662,7 +676,7 @@ def cmd_optimize_maxforce(args: argparse.Namespace) -> None:
     if args.tooth == "all":
         table = max_forces_teeth(params, solver=args.solver)
     else:
-        table = max_forces(params, params.bite_point(args.tooth), solver=args.solver)
+        table = max_forces(params, _one_tooth(params, args), solver=args.solver)
     with out.writing():
         table.to_csv(out.stage("maxforce.csv"), index=False, float_format="%.6f")
     _report(f"wrote {out / 'maxforce.csv'} (largest vertex gap {table.gap_N.max():.3f} N)", args)
@@ -672,7 +686,7 @@ def cmd_optimize_recruit(args: argparse.Namespace) -> None:
     from jawlab.experiments import recruit
 
     params = _params(args)
-    tooth = params.bite_point(args.tooth)
+    tooth = _one_tooth(params, args)
     target = _target_force(args.force)
     free = _free(args.free)
     out = _out_dir(args)
@@ -711,7 +725,7 @@ def cmd_optimize_oat(args: argparse.Namespace) -> None:
     from jawlab.model.inputs import select_groups
 
     params = _params(args)
-    tooth = params.bite_point(args.tooth)
+    tooth = _one_tooth(params, args)
     (fraction,) = _fractions(args.fraction, "--fraction", one=True)
     groups = select_groups(args.parameters, None)  # ParameterError names the input
     out = _out_dir(args)

@@ -152,7 +152,7 @@ def test_rerun_model_notebook_with_other_parameters(tmp_path):
 @pytest.mark.parametrize("argv, message", [
     (["notebook", "no-such-notebook"], "unknown notebook"),
     (["notebook", "model", "-p", "no_such_parameter", "1"], "unknown parameter"),
-    (["notebook", "model", "-p", "tooth", "X9"], "teeth.X9"),
+    (["notebook", "model", "-p", "tooth", "X9"], "-p tooth X9: unknown tooth"),
     (["notebook", "model", "--set", "tmj.no_such_key=1"], "tmj.no_such_key"),
     (["notebook", "peaks", "-p", "solver", "quasi"], "solver"),
 ])

@@ -61,13 +61,15 @@ def test_peaks_output_is_byte_identical_across_runs(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("argv", "needle"),
     [
-        (["peaks", "--teeth", "M1,X9"], "teeth.X9: unknown tooth"),
+        (["peaks", "--teeth", "M1,X9"], "--teeth X9: unknown tooth"),
+        (["peaks", "--tooth", "X9"], "--tooth X9: unknown tooth (known: I1, I2,"),
+        (["sensitivity", "sobol", "--tooth", "M1,X9", "--out", "unused"], "--tooth X9: unknown"),
         (["peaks", "--teeth", ","], "--teeth"),
         (["peaks", "--set", "tmj.stiffness=-1"], "tmj.stiffness"),
         (["peaks", "--set", "muscles.masseter.orign=[1,2,3]"], "muscles.masseter.orign"),
         (["peaks", "--set", "nonsense"], "expected dotted.key=VALUE"),
         (["peaks", "--params", "/no/such/file.toml"], "/no/such/file.toml"),
-        (["export-mjcf", "--tooth", "Q7"], "teeth.Q7"),
+        (["export-mjcf", "--tooth", "Q7"], "--tooth Q7: unknown tooth"),
         (["peaks", "-o", "/proc/forbidden/x.csv"], "/proc/forbidden/x.csv"),
     ],
 )
@@ -91,7 +93,7 @@ def test_console_script_and_argparse_errors_exit_2():
     proc = subprocess.run([sys.executable, "-m", "jawlab.cli", "peaks", "--teeth", "Z"],
                           capture_output=True, text=True)
     assert proc.returncode == 2 and proc.stderr.strip() == (
-        "jawlab: error: teeth.Z: unknown tooth (known: I1, I2, C1, P3, P4, M1, M2, M3)"
+        "jawlab: error: --teeth Z: unknown tooth (known: I1, I2, C1, P3, P4, M1, M2, M3)"
     )
 
 

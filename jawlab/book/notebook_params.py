@@ -290,7 +290,9 @@ def check_values(values: Mapping[str, Any], defaults: Mapping[str, Parameter],
             raise UsageError(f"-p {shown} {value(shown)}: {low} ({value(low)}) must be at most "
                              f"{high} ({value(high)})")
     params = load_params(value("params_file"), value("overrides"))  # ParameterError -> exit 2
-    params.bite_point(value("tooth"))  # an unknown tooth: exit 2 before any kernel starts
+    if value("tooth") not in params.teeth:  # exit 2 before any kernel starts
+        raise UsageError(f"-p tooth {value('tooth')}: unknown tooth (known: "
+                         f"{', '.join(params.teeth)})")
     if notebook not in JOINT_MODEL_NOTEBOOKS:
         check_joint_model(params, "the book's notebooks (but joints)")
     if value("solver") not in solvers:
