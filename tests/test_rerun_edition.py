@@ -5,6 +5,7 @@ prints while it computes, and its pages' links to pages it leaves out."""
 from __future__ import annotations
 
 import io
+import os
 import json
 import re
 import subprocess
@@ -242,6 +243,45 @@ def test_progress_lines_name_their_units_in_the_plural(tmp_path, monkeypatch):
             bar.update()
             bar.update()
         assert execution.progress_line(path) == f"recruited bites ({plural}), 2 of 2 done"
+
+
+def test_plain_progress_lines_come_every_interval_and_never_after_an_interrupt():
+    """Where no bar is drawn (stderr a log or a pipe): a line at most every interval, the
+    first only after one (a short run prints none), none for the last case (the result's
+    line follows) and none once interrupted (its one line is the last)."""
+    now, stopped, out = [0.0], [False], io.StringIO()
+    line = progress.plain_lines("global sensitivity (chunks)", 100, every=15.0, stream=out,
+                                clock=lambda: now[0], stop=lambda: stopped[0])
+    for t, done in ((5.0, 1), (16.0, 10), (20.0, 12), (32.0, 90), (200.0, 100)):
+        now[0] = t
+        line(done)
+    assert out.getvalue().splitlines() == [
+        "jawlab: global sensitivity (chunks): 10 of 100 done, about 2 min left",
+        "jawlab: global sensitivity (chunks): 90 of 100 done, about 4 s left"]
+    stopped[0], now[0] = True, 400.0
+    line(50)
+    assert len(out.getvalue().splitlines()) == 2
+
+
+def test_a_run_without_a_terminal_prints_progress_lines_unless_quiet_or_in_the_book(
+        monkeypatch, capsys):
+    """The executors' progress: a bar on a terminal only, so a run logged to a file said
+    nothing for minutes; now plain lines there, but not when quiet, and not inside the
+    book's build (its chapters report to their files; the build prints the lines)."""
+    from jawlab.experiments.execute import LocalExecutor
+
+    monkeypatch.setattr(progress, "LINE_EVERY", 0.0)
+    monkeypatch.delenv(progress.PROGRESS_ENV, raising=False)
+
+    def run(quiet):
+        LocalExecutor(1, quiet=quiet).run(abs, [-1, -2, -3], lambda i, r: None, desc="sweep")
+        return capsys.readouterr().err.splitlines()
+
+    assert run(False) == ["jawlab: sweep (chunks): 1 of 3 done, about 0 s left",
+                          "jawlab: sweep (chunks): 2 of 3 done, about 0 s left"]
+    assert run(True) == []
+    monkeypatch.setenv(progress.PROGRESS_ENV, str(Path(os.devnull)))
+    assert run(False) == []
 
 
 def test_progress_printer_prints_a_line_per_chapter_every_interval(tmp_path):

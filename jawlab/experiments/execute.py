@@ -83,10 +83,19 @@ _PLURALS = {"tooth": "teeth"}
 
 
 def _progress(total: int, desc: str, quiet: bool, unit: str = "chunk"):
-    bar = tqdm(total=total, desc=desc, unit=unit, disable=quiet or not sys.stderr.isatty(),
+    """A progress bar on a terminal's stderr; elsewhere (a log, a pipe, a notebook's
+    cell) a plain line every :data:`~jawlab.experiments.progress.LINE_EVERY` seconds
+    instead, except inside the book's build, whose chapters report to their progress
+    files and the build prints their lines."""
+    terminal = sys.stderr.isatty()
+    bar = tqdm(total=total, desc=desc, unit=unit, disable=quiet or not terminal,
                leave=False, dynamic_ncols=True)
     units = _PLURALS.get(unit, f"{unit}s")
-    return progress.tracked(bar, f"{desc or 'computing'} ({units})", total)  # for the book's build
+    step = f"{desc or 'computing'} ({units})"
+    plain = not quiet and not terminal and not os.environ.get(progress.PROGRESS_ENV)
+    return progress.tracked(bar, step, total,  # the file: for the book's build
+                            progress.plain_lines(step, total, stop=interrupts.interrupted)
+                            if plain else None)
 
 
 def _mp_context():

@@ -59,14 +59,62 @@ def _write(path: Path, content: dict[str, Any]) -> None:
         pass
 
 
-def tracked(bar, step: str, total: int):
-    """``bar`` (a tqdm progress bar, shown or not) whose ``update`` also reports ``step``."""
+#: Seconds between two progress lines where there is no terminal to draw a bar on
+#: (:func:`plain_lines`); the first comes after as long, so a short run prints only its
+#: result.
+LINE_EVERY = 15.0
+
+
+def plain_lines(step: str, total: int, *, every: float | None = None, stream=None,
+                clock=time.monotonic, stop=lambda: False):
+    """``line(done)``, to call as cases end: writes ``jawlab: STEP: DONE of TOTAL done,
+    about N s left`` to ``stream`` (default the current stderr) at most every ``every``
+    seconds, the first only once ``every`` seconds have passed, none once ``stop()`` is
+    true (an interrupt: its one line is the last).  For a long run whose stderr is a log,
+    a pipe or a notebook's cell, where tqdm's bar is not drawn (it draws on a terminal
+    only): before, such a run said nothing until it ended, minutes later."""
+    import sys
+
+    every = LINE_EVERY if every is None else every
+    started = clock()
+    last = [started]
+
+    def line(done: int) -> None:
+        now = clock()
+        if now - last[0] < every or done >= total or stop():
+            return
+        last[0] = now
+        text = f"jawlab: {step}: {done} of {total} done"
+        if done > 0:
+            text += f", about {_duration((now - started) / done * (total - done))} left"
+        try:
+            print(text, file=stream if stream is not None else sys.stderr, flush=True)
+        except (OSError, ValueError):  # a closed pipe: progress is a courtesy
+            pass
+
+    return line
+
+
+def _duration(seconds: float) -> str:
+    """``42 s``, ``7 min``, ``2.5 h``: a time left as a reader reads it."""
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 90 * 60:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+def tracked(bar, step: str, total: int, line=None):
+    """``bar`` (a tqdm progress bar, shown or not) whose ``update`` also reports ``step``
+    (and calls ``line(done)``, a :func:`plain_lines` reporter, if given)."""
     count = [0]
     update = bar.update
 
     def reporting_update(n: int = 1):
         count[0] += n
         report(step, count[0], total)
+        if line is not None:
+            line(count[0])
         return update(n)
 
     bar.update = reporting_update
