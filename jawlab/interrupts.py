@@ -147,6 +147,37 @@ def exit_now() -> None:
     os._exit(EXIT_INTERRUPTED)
 
 
+def finish(code: int):
+    """End the command with status ``code`` once its work is done, with the signal
+    handling still in place to the last: the exit handlers (:mod:`atexit`'s:
+    multiprocessing's, tempfile's, logging's) run here, then the standard streams are
+    flushed and the process ends without the rest of the interpreter's shutdown.  That
+    rest first resets every signal to its default and then tears the modules down (a
+    tenth of a second and more with numba and pandas loaded): a Ctrl-C in it killed the
+    process by the signal (status -2, or -15 for SIGTERM) saying nothing.  Now a signal
+    before the end is :func:`exit_now`'s one line and 130, and there is no window
+    after."""
+    import atexit
+
+    starting()  # a signal from here on: the one line and 130 at once
+    if interrupted():
+        exit_now()
+    # What the shutdown would run first, in its order: the wait for threads that are not
+    # daemons (with the thread pools' own exit hooks), then the exit handlers.
+    shutdown_threads = getattr(threading, "_shutdown", None)
+    if shutdown_threads is not None and threading.current_thread() is threading.main_thread():
+        shutdown_threads()
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe: the output went as far as it could
+            pass
+    if interrupted():
+        exit_now()
+    os._exit(code)
+
+
 def _watchdog() -> None:
     timer = threading.Timer(GRACE, exit_now)
     timer.daemon = True

@@ -76,6 +76,28 @@ def test_an_interrupt_after_the_work_in_the_shutdown_is_one_line(sig, tmp_path):
 
 
 @pytest.mark.parametrize("sig", sorted(SIGNALS))
+def test_no_signal_can_land_in_the_interpreters_teardown(sig, tmp_path):
+    """Python's shutdown resets every signal to its default, then tears the modules down
+    (a tenth of a second and more with numba and pandas loaded): a signal there killed a
+    finished command by the signal, saying nothing (status -2, or -15; a hostile run hit
+    it 10 times in 15, 1 to 100 ms after the 'wrote' line).  The command now ends before
+    that teardown: an object that signals the process as the modules are torn down is
+    never reached, and the command's own status stands."""
+    import subprocess
+
+    code = ("import os, signal, sys\n"
+            "class Late:\n"
+            f"    def __del__(self): os.kill(os.getpid(), {int(SIGNALS[sig])})\n"
+            "late = Late()  # a global of __main__: deleted in the modules' teardown\n"
+            "from jawlab.__main__ import main\n"
+            f"sys.exit(main(['params', '-o', {str(tmp_path / 'p.toml')!r}]))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    assert (done.returncode, done.stderr) == (0, "")
+    assert (tmp_path / "p.toml").is_file()
+
+
+@pytest.mark.parametrize("sig", sorted(SIGNALS))
 @pytest.mark.parametrize("at", [0.2, 1.0])
 def test_an_interrupt_during_the_imports_is_one_line(sig, at):
     """At 0.2 s and 1 s the command is still importing (numpy, pandas, MuJoCo, numba):
