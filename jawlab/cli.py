@@ -130,6 +130,9 @@ def _known_tooth(params: JawParams, name: str, flag: str) -> Tooth:
     """``name`` checked against the parameters' teeth; unknown, a one-line error naming
     the option as given (``--tooth XX: unknown tooth (known: ...)``), not the parameter
     file's table (``teeth.XX``), which the user did not write."""
+    name = name.strip()  # as in a list (M1, P3): " M1 " is M1
+    if not name:
+        raise UsageError(f"{flag}: give a tooth, one of {', '.join(params.teeth)}")
     if name not in params.teeth:
         raise UsageError(f"{flag} {name}: unknown tooth (known: {', '.join(params.teeth)})")
     return params.bite_point(name)

@@ -64,6 +64,7 @@ def test_peaks_output_is_byte_identical_across_runs(tmp_path, capsys):
         (["peaks", "--teeth", "M1,X9"], "--teeth X9: unknown tooth"),
         (["peaks", "--tooth", "X9"], "--tooth X9: unknown tooth (known: I1, I2,"),
         (["sensitivity", "sobol", "--tooth", "M1,X9", "--out", "unused"], "--tooth X9: unknown"),
+        (["export-mjcf", "--tooth", ""], "--tooth: give a tooth, one of I1, I2,"),
         (["peaks", "--teeth", ","], "--teeth"),
         (["peaks", "--set", "tmj.stiffness=-1"], "tmj.stiffness"),
         (["peaks", "--set", "muscles.masseter.orign=[1,2,3]"], "muscles.masseter.orign"),

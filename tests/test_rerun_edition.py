@@ -5,8 +5,8 @@ prints while it computes, and its pages' links to pages it leaves out."""
 from __future__ import annotations
 
 import io
-import os
 import json
+import os
 import re
 import subprocess
 import sys

@@ -291,8 +291,9 @@ def check_values(values: Mapping[str, Any], defaults: Mapping[str, Parameter],
                              f"{high} ({value(high)})")
     params = load_params(value("params_file"), value("overrides"))  # ParameterError -> exit 2
     if value("tooth") not in params.teeth:  # exit 2 before any kernel starts
-        raise UsageError(f"-p tooth {value('tooth')}: unknown tooth (known: "
-                         f"{', '.join(params.teeth)})")
+        tooth = value("tooth")  # quoted where spaces or nothing would hide it
+        shown = tooth if isinstance(tooth, str) and tooth and tooth == tooth.strip() else repr(tooth)
+        raise UsageError(f"-p tooth {shown}: unknown tooth (known: {', '.join(params.teeth)})")
     if notebook not in JOINT_MODEL_NOTEBOOKS:
         check_joint_model(params, "the book's notebooks (but joints)")
     if value("solver") not in solvers:
