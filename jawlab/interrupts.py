@@ -236,6 +236,19 @@ def deferred():
         raise KeyboardInterrupt
 
 
+def _unraisable(unraisable) -> None:
+    """``sys.unraisablehook`` while the handling is installed: the KeyboardInterrupt that a
+    signal raises inside a finaliser or a weak reference's callback (the garbage
+    collector runs them wherever the main thread happens to be) cannot unwind anything,
+    and Python printed it as 'Exception ignored in: ...' with a traceback.  Dropped: the
+    signal has been handled all the same (children ended, the watchdog started), and the
+    command still ends with the one line and 130.  Anything else goes to the previous
+    hook."""
+    if _state["signalled"] and isinstance(unraisable.exc_value, KeyboardInterrupt):
+        return
+    _state["unraisable"](unraisable)
+
+
 def install(prog: str = "jawlab", *, owned: bool = True) -> dict:
     """Handle SIGINT and SIGTERM as the module docstring says; ``owned``: this process
     is the command (the console script), so a forced exit may end it.  Returns the
@@ -247,12 +260,17 @@ def install(prog: str = "jawlab", *, owned: bool = True) -> dict:
         return previous
     for sig in SIGNALS:
         previous[sig] = signal.signal(sig, _on_signal)
+    if sys.unraisablehook is not _unraisable:
+        _state["unraisable"] = sys.unraisablehook
+        sys.unraisablehook = _unraisable
     return previous
 
 
 def restore(previous: dict) -> None:
     for sig, handler in previous.items():
         signal.signal(sig, handler)
+    if previous and sys.unraisablehook is _unraisable:
+        sys.unraisablehook = _state.pop("unraisable")
 
 
 def starting() -> None:

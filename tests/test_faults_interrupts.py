@@ -75,6 +75,27 @@ def test_an_interrupt_after_the_work_in_the_shutdown_is_one_line(sig, tmp_path):
     assert "Traceback" not in done.stderr and "Exception" not in done.stderr, done.stderr
 
 
+def test_an_interrupt_inside_a_finaliser_prints_no_traceback():
+    """A signal while the garbage collector runs a finaliser or a weak reference's callback
+    (a hostile run's sweep, signalled as it ended: 'Exception ignored in:
+    WeakValueDictionary...remove' and a traceback before the one line).  The interrupt
+    cannot unwind from there; it is dropped quietly, and the command still ends with the
+    one line and 130."""
+    import subprocess
+
+    code = ("import os, signal, sys\n"
+            "from jawlab import interrupts\n"
+            "interrupts.install('jawlab', owned=True)\n"
+            "interrupts.running()\n"
+            "class Dying:\n"
+            "    def __del__(self): os.kill(os.getpid(), signal.SIGINT)\n"
+            "Dying()  # its finaliser runs now, and the handler raises inside it\n"
+            "interrupts.finish(0)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    assert (done.returncode, done.stderr) == (130, "jawlab: interrupted\n")
+
+
 @pytest.mark.parametrize("sig", sorted(SIGNALS))
 def test_no_signal_can_land_in_the_interpreters_teardown(sig, tmp_path):
     """Python's shutdown resets every signal to its default, then tears the modules down
