@@ -52,6 +52,24 @@ def _contrasts() -> dict[str, tuple[str, ...]]:
 
 #: contrast name -> the ``--set`` overrides that make it.
 CONTRASTS: dict[str, tuple[str, ...]] = _contrasts()
+#: Contrasts of the joint model, rerun only on the pages that take one
+#: (``jawlab.book.notebook_params.JOINT_MODEL_NOTEBOOKS``, but the joint chapter, which
+#: sets the model itself): contrast name -> (overrides, pages).
+JOINT_CONTRASTS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    # The one-sided joint: patterns without an equilibrium, condyles left free.
+    "unilateral": (('tmj.model="unilateral"',), ("peaks",)),
+}
+
+
+def overrides(contrast: str) -> tuple[str, ...]:
+    """The ``--set`` overrides of ``contrast`` (of :data:`CONTRASTS` or
+    :data:`JOINT_CONTRASTS`)."""
+    if contrast in JOINT_CONTRASTS:
+        return JOINT_CONTRASTS[contrast][0]
+    if contrast not in CONTRASTS:
+        known = ", ".join([*CONTRASTS, *JOINT_CONTRASTS])
+        raise KeyError(f"unknown contrast {contrast!r} (known: {known})")
+    return CONTRASTS[contrast]
 
 #: Notebook parameters that make a page cheaper without changing what its prose claims
 #: (that every glued word agrees with the tables beside it): the smallest designs the
@@ -153,7 +171,7 @@ def _execute(names: list[str], contrast: str) -> None:
     for n in names:
         src = ROOT / sources.NOTEBOOK_DIR / f"{n}.ipynb"
         declared = notebook_params.notebook_parameters(src)
-        values = {"overrides": list(CONTRASTS[contrast]),
+        values = {"overrides": list(overrides(contrast)),
                   **({"solver": SOLVER} if "solver" in declared else {}),
                   **({"workers": WORKERS} if "workers" in declared else {}),
                   **{k: v for k, v in SMALL.get(n, {}).items() if k in declared}}
@@ -165,14 +183,17 @@ def _execute(names: list[str], contrast: str) -> None:
 
 
 def rerun_page(name: str, contrast: str) -> Page:
-    """``name`` (a notebook of ``notebooks/``) executed under ``CONTRASTS[contrast]``."""
-    if contrast not in CONTRASTS:
-        raise KeyError(f"unknown contrast {contrast!r} (known: {', '.join(CONTRASTS)})")
+    """``name`` (a notebook of ``notebooks/``) executed under the overrides of
+    ``contrast`` (:func:`overrides`)."""
+    overrides(contrast)  # a KeyError naming the known ones
+    if contrast in JOINT_CONTRASTS and name not in JOINT_CONTRASTS[contrast][1]:
+        raise KeyError(f"contrast {contrast!r} reruns only {JOINT_CONTRASTS[contrast][1]}")
     if (name, contrast) not in _DONE:
         # Every page of the contrast at once, two at a time in the book's order: the claims
         # tests ask for all of them, and one batch keeps both cores busy (page by page, the
         # pages a page reads would run alone before it).
-        pages = [n for n in sources.notebook_names(ROOT) if n not in NOT_RERUN]
+        pages = (list(JOINT_CONTRASTS[contrast][1]) if contrast in JOINT_CONTRASTS else
+                 [n for n in sources.notebook_names(ROOT) if n not in NOT_RERUN])
         _execute([n for n in sorted({*pages, *_needed(name)}) if (n, contrast) not in _DONE],
                  contrast)
     return _load(name, contrast)

@@ -119,11 +119,15 @@ def test_no_signal_can_land_in_the_interpreters_teardown(sig, tmp_path):
 
 
 @pytest.mark.parametrize("sig", sorted(SIGNALS))
-@pytest.mark.parametrize("at", [0.2, 1.0])
+@pytest.mark.parametrize("at", [0.2, 0.5])
 def test_an_interrupt_during_the_imports_is_one_line(sig, at):
-    """At 0.2 s and 1 s the command is still importing (numpy, pandas, MuJoCo, numba):
-    Python's default would print a KeyboardInterrupt traceback, or die of SIGTERM (-15)."""
-    ending = interrupt([*JAWLAB, "peaks", "--teeth", "M1"], at=at, sig=SIGNALS[sig], wait=30)
+    """At 0.2 s and 0.5 s the command is still importing (numpy, pandas, MuJoCo, numba;
+    about 0.8 s on a quiet 2-core machine, 2 s before the imports were made lazier, when
+    this test signalled at 1 s): Python's default would print a KeyboardInterrupt
+    traceback, or die of SIGTERM (-15).  The command, the dynamic solver at every tooth,
+    outlasts the imports by a second or more (``peaks --teeth M1`` now ends in about one)."""
+    ending = interrupt([*JAWLAB, "peaks", "--teeth", "all", "--solver", "dynamic"], at=at,
+                       sig=SIGNALS[sig], wait=30)
     _assert_clean(ending, within=3.0)
 
 

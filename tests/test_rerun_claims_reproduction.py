@@ -118,6 +118,8 @@ except ImportError:  # not there yet: the tests below skip
     rerun_pages = None
 CONTRASTS = sorted(rerun_pages.CONTRASTS) if rerun_pages else ["tmj_25k", "food_x0.1",
                                                                 "masseter_x1.5"]
+#: The peaks page also under the joint-model contrasts (the pages that take a model).
+PEAK_CONTRASTS = CONTRASTS + (sorted(rerun_pages.JOINT_CONTRASTS) if rerun_pages else [])
 slow = pytest.mark.slow
 
 
@@ -127,8 +129,11 @@ def _page(name: str, contrast: str):
     return rerun_pages.rerun_page(name, contrast)
 
 
-def _overrides(contrast: str) -> dict[str, float]:
-    return {k: float(v) for k, v in (o.split("=", 1) for o in rerun_pages.CONTRASTS[contrast])}
+def _overrides(contrast: str) -> dict[str, object]:
+    import tomllib
+
+    return {k: tomllib.loads(f"v = {v}")["v"]
+            for k, v in (o.split("=", 1) for o in rerun_pages.overrides(contrast))}
 
 
 def _close(a, b, rel=1e-9, abs_=1e-9) -> bool:
@@ -179,7 +184,7 @@ def test_model_page_words_follow_its_tables(contrast):
 
 # --- peaks
 @slow
-@pytest.mark.parametrize("contrast", CONTRASTS)
+@pytest.mark.parametrize("contrast", PEAK_CONTRASTS)
 def test_peaks_page_numbers_are_its_tables(contrast):
     page = _page("peaks", contrast)
     g, t = page.glue, page.tables
@@ -200,7 +205,7 @@ def test_peaks_page_numbers_are_its_tables(contrast):
 
 
 @slow
-@pytest.mark.parametrize("contrast", CONTRASTS)
+@pytest.mark.parametrize("contrast", PEAK_CONTRASTS)
 def test_peaks_page_verdicts_follow_its_numbers(contrast):
     from jawlab.paper.scorecard import ALMOST_ALL, HALF_BAND
 
@@ -230,7 +235,7 @@ def test_peaks_page_verdicts_follow_its_numbers(contrast):
 
 
 @slow
-@pytest.mark.parametrize("contrast", CONTRASTS)
+@pytest.mark.parametrize("contrast", PEAK_CONTRASTS)
 def test_peaks_page_says_whose_parameters_and_computes_the_papers(contrast):
     from jawlab.model.params import default_params
     from jawlab.solvers import solve_teeth
@@ -263,7 +268,7 @@ def test_peaks_page_says_whose_parameters_and_computes_the_papers(contrast):
 
 
 @slow
-@pytest.mark.parametrize("contrast", CONTRASTS)
+@pytest.mark.parametrize("contrast", PEAK_CONTRASTS)
 def test_peaks_page_displacement_words_follow_its_tables(contrast):
     page = _page("peaks", contrast)
     g, t = page.glue, page.tables
@@ -277,6 +282,55 @@ def test_peaks_page_displacement_words_follow_its_tables(contrast):
         g["disp_cond_food_range"] < 0.1 * g["disp_cond_peak"])
     assert (g["disp_slope_words"] == "almost as the inverse of") == (
         abs(g["disp_slope"] - 1) <= 0.15)
+
+
+@slow
+@pytest.mark.parametrize("contrast", PEAK_CONTRASTS)
+def test_peaks_page_says_what_its_joint_model_leaves_out(contrast):
+    """Under the paper's spring the page says nothing of its joint (every pattern has one
+    equilibrium, every condyle carries its stretch's force).  Under the one-sided joint it
+    counts the patterns without an equilibrium and with several as its table does, and its
+    displacement figures count only the equilibria with both condyles seated: the force
+    it calls the stretch of the largest displacement is that condyle's own force and the
+    rotation the largest of those equilibria', solved here again (it printed 3,513 N for a
+    condyle that, free of its fossa, carried none, and the turn of a jaw pivoting on one
+    condyle)."""
+    from jawlab.experiments.displacement import point_displacements
+    from jawlab.model.params import load_params
+    from jawlab.solvers import solve_teeth
+
+    page = _page("peaks", contrast)
+    g, every = page.glue, page.tables["peaks-all.csv"]
+    params = load_params(None, list(rerun_pages.overrides(contrast)))
+    if params.tmj_model == "spring":
+        assert (g["joint_note"], g["disp_free_note"]) == ("", "")
+        assert g["disp_over"] == "the 256 patterns"
+        return
+    counts = every.groupby("tooth", sort=False)[
+        ["patterns_without_equilibrium", "patterns_with_several"]].first().sum()
+    assert g["n_without_equilibrium"] == int(counts.patterns_without_equilibrium) > 0
+    assert g["n_with_several"] == int(counts.patterns_with_several)
+    assert f"{g['n_without_equilibrium']} have no static equilibrium" in g["joint_note"]
+    (eq,) = solve_teeth(params, [g["disp_tooth"]], solver=g["solver"])  # the page's
+    d = point_displacements(params, g["disp_tooth"], eq.qpos)
+    # the equilibria with both condyles seated: both give a force
+    seated = (np.any(eq.tmj_left != 0.0, axis=1) & np.any(eq.tmj_right != 0.0, axis=1)
+              & np.isfinite(eq.qpos).all(axis=1))
+    best = (0.0, 0.0)
+    for side, force in (("condyle_left", eq.tmj_left), ("condyle_right", eq.tmj_right)):
+        length = np.where(seated, np.linalg.norm(d[side], axis=1), -1.0)
+        k = int(np.argmax(length))
+        if length[k] > best[0]:
+            best = (float(length[k]), float(np.linalg.norm(force[k])))
+    assert _close(g["disp_cond_peak"], 1e3 * best[0], rel=1e-6)
+    assert _close(g["disp_cond_force"], best[1], rel=1e-6)  # the force it is the stretch of
+    assert _close(g["disp_rot_peak"], np.degrees(np.linalg.norm(eq.rotation[seated], axis=1)
+                                                 .max()), rel=1e-6)
+    has = int(np.isfinite(eq.qpos).all(axis=1).sum())
+    free = has - int(seated.sum())
+    assert (g["disp_equilibria"], g["disp_free_patterns"]) == (has, free) and free > 0
+    assert f"{free} of the {has} patterns with an equilibrium" in g["disp_free_note"]
+    assert g["disp_over"] == "the patterns whose equilibrium seats both condyles"
 
 
 # --- contributions

@@ -4,7 +4,7 @@ what a page glued and its tables; checked here on a notebook made by hand and on
 from __future__ import annotations
 
 import pytest
-from rerun_pages import CONTRASTS, glue_values, rerun_page
+from rerun_pages import CONTRASTS, JOINT_CONTRASTS, glue_values, rerun_page
 
 from jawlab.model.params import default_params, load_params
 
@@ -23,9 +23,15 @@ def test_glue_values_reads_numbers_as_numbers_and_text_as_text():
 
 
 def test_each_contrast_is_a_valid_change_of_the_papers_parameters():
+    from jawlab.book.notebook_params import JOINT_MODEL_NOTEBOOKS
+
     default = default_params()
-    for sets in CONTRASTS.values():
+    for sets in [*CONTRASTS.values(), *(sets for sets, _ in JOINT_CONTRASTS.values())]:
         assert load_params(None, list(sets)).canonical_json() != default.canonical_json()
+    for _, pages in JOINT_CONTRASTS.values():  # only pages that take a joint model
+        assert set(pages) <= set(JOINT_MODEL_NOTEBOOKS)
+    with pytest.raises(KeyError, match="reruns only"):
+        rerun_page("model", "unilateral")
 
 
 @pytest.mark.slow

@@ -21,10 +21,11 @@ COMMON_PARAMETERS = ("params_file", "overrides", "tooth", "solver", "workers", "
 #: chapter solves each pattern under four contact sets at every tooth and for every row of
 #: Table 4, which MuJoCo would take minutes over; the kernel agrees with it to 0.01 N.
 SOLVER_DEFAULTS = {"joints": "kernel"}
-#: Notebooks that take any ``tmj.model``: the joint chapter sets it itself, model by model
-#: (the others' prose was written for the spring, and some of their analyses need every
-#: pattern's equilibrium).
-JOINT_MODEL_NOTEBOOKS = ("joints",)
+#: Notebooks that take any ``tmj.model``: the joint chapter sets it itself, model by model,
+#: and the peaks chapter says what a one-sided joint leaves out (the patterns without an
+#: equilibrium, the condyles it leaves free).  The others' prose was written for the
+#: spring, and some of their analyses need every pattern's equilibrium.
+JOINT_MODEL_NOTEBOOKS = ("joints", "peaks")
 
 
 @dataclass(frozen=True)
@@ -295,7 +296,8 @@ def check_values(values: Mapping[str, Any], defaults: Mapping[str, Parameter],
         shown = tooth if isinstance(tooth, str) and tooth and tooth == tooth.strip() else repr(tooth)
         raise UsageError(f"-p tooth {shown}: unknown tooth (known: {', '.join(params.teeth)})")
     if notebook not in JOINT_MODEL_NOTEBOOKS:
-        check_joint_model(params, "the book's notebooks (but joints)")
+        check_joint_model(params, "the book's notebooks but "
+                          + " and ".join(JOINT_MODEL_NOTEBOOKS))
     if value("solver") not in solvers:
         raise UsageError(f"-p solver: {value('solver')!r} is not one of {', '.join(solvers)}")
     workers = value("workers")

@@ -23,7 +23,7 @@ from jawlab.model.inputs import paper_groups
 from jawlab.model.params import JawParams, mirror
 from jawlab.model.patterns import N_PATTERNS, pattern_name
 from jawlab.solvers.registry import DEFAULT_SOLVER, solve_teeth
-from jawlab.solvers.result import EQUILIBRIUM_WORDS, Equilibria
+from jawlab.solvers.result import EQUILIBRIUM_WORDS, Equilibria, free_condyles_mask
 
 if TYPE_CHECKING:
     from jawlab.experiments.execute import Executor
@@ -112,10 +112,26 @@ def displacement_magnitudes(params: JawParams, tooth: str, qpos: np.ndarray) -> 
     return pd.DataFrame(out, columns=SUMMARY_COLUMNS)
 
 
+def free_condyles(params: JawParams, tmj_left: np.ndarray, tmj_right: np.ndarray
+                  ) -> np.ndarray | None:
+    """(n, 2) left and right: the condyles the one-sided joint leaves free in each
+    equilibrium (:func:`~jawlab.solvers.result.free_condyles_mask`), None for the paper's
+    spring, whose condyles always carry their stretch's force.  A free condyle's travel
+    carries no joint force, and the mandible pivots about the other one, so the book's
+    displacement summary counts only the equilibria with both condyles seated (the joint
+    chapter shows how far the others go)."""
+    if params.tmj_model == "spring":
+        return None
+    return free_condyles_mask(tmj_left, tmj_right)
+
+
 def _summary_rows(results: CaseResults, labels: Sequence[dict]) -> list[dict]:
     rows = []
     for i, ((params, tooth), label) in enumerate(zip(results.cases, labels, strict=True)):
         mags = displacement_magnitudes(params, tooth, results.qpos[i])
+        free = free_condyles(params, results.tmj_left[i], results.tmj_right[i])
+        if free is not None:  # only the equilibria with both condyles seated
+            mags[free.any(axis=1)] = np.nan
         # Row k of the stored arrays is pattern k (solve_cases solves activations() in order).
         peak = mags.max()
         rows.append({**label, "tooth": tooth, "statistic": "peak",
@@ -148,6 +164,14 @@ class DisplacementSummary:
     tooth: str
     by_tooth: pd.DataFrame
     by_stiffness: pd.DataFrame
+    #: Under a one-sided joint, at ``tooth``: how many of the 256 patterns have an
+    #: equilibrium, how many of those leave a condyle free (left out of both frames), the
+    #: largest travel of a free condyle (mm) and rotation with one (degrees), NaN if none;
+    #: all None for the paper's spring.
+    equilibria: int | None = None
+    free_patterns: int | None = None
+    free_travel_mm: float | None = None
+    free_rotation_deg: float | None = None
 
     def value(self, column: str, *, statistic: str = "peak", tooth: str | None = None,
               parameter: str | None = None, level: float | None = None) -> float:
@@ -190,4 +214,17 @@ def displacement_summary(params: JawParams, tooth: str = "M1", *, solver: str = 
                           desc="tooth sweep")
         rows.extend(_summary_rows(res, [label]))
     by_stiffness = pd.DataFrame(rows)
-    return DisplacementSummary(tooth=tooth, by_tooth=by_tooth, by_stiffness=by_stiffness)
+    summary = DisplacementSummary(tooth=tooth, by_tooth=by_tooth, by_stiffness=by_stiffness)
+    i = [t for _, t in teeth.cases].index(tooth)
+    free = free_condyles(params, teeth.tmj_left[i], teeth.tmj_right[i])
+    if free is not None:
+        d = point_displacements(params, tooth, teeth.qpos[i])
+        travel = np.stack([np.linalg.norm(d[name], axis=1)
+                           for name in ("condyle_left", "condyle_right")], axis=1)
+        loose = free.any(axis=1)
+        summary.equilibria = int(np.isfinite(teeth.qpos[i]).all(axis=1).sum())
+        summary.free_patterns = int(loose.sum())
+        summary.free_travel_mm = float(1e3 * travel[free].max()) if loose.any() else np.nan
+        summary.free_rotation_deg = (float(np.degrees(rotation_angle(teeth.qpos[i][loose])).max())
+                                     if loose.any() else np.nan)
+    return summary

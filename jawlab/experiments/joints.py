@@ -37,7 +37,7 @@ from jawlab.model.directions import DIRECTIONS, LOCATIONS, directional
 from jawlab.model.params import TMJ_MODELS, JawParams
 from jawlab.solvers.checks import MAX_DISPLACEMENT, MAX_ROTATION
 from jawlab.solvers.peaks import peak_index, peak_table
-from jawlab.solvers.result import Equilibria
+from jawlab.solvers.result import Equilibria, free_condyles_mask
 
 #: The default solver of the sweep, the design and the recruitment; the global analyses
 #: take the joint models only through the compiled kernel.
@@ -97,9 +97,8 @@ FREE_WORDS = ("none", "left", "right", "both")
 def free_condyles(eq: Equilibria) -> np.ndarray:
     """(n,) index into :data:`FREE_WORDS` per case: which condyles give no force (a
     one-sided joint's free condyle gives exactly none; the spring's never does)."""
-    left = ~np.any(eq.tmj_left != 0.0, axis=1)
-    right = ~np.any(eq.tmj_right != 0.0, axis=1)
-    free = left.astype(np.int64) + 2 * right.astype(np.int64)
+    mask = free_condyles_mask(eq.tmj_left, eq.tmj_right)
+    free = mask[:, 0].astype(np.int64) + 2 * mask[:, 1].astype(np.int64)
     return np.where(eq.has_equilibrium, free, 0)
 
 

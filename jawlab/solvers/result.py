@@ -65,3 +65,12 @@ class Equilibria:
             ]
         except KeyError:
             raise ValueError(f"unknown location {location!r}") from None
+
+
+def free_condyles_mask(tmj_left: np.ndarray, tmj_right: np.ndarray) -> np.ndarray:
+    """(n, 2), left and right: the condyles that give exactly no force (forces (n, 3) on
+    the skull), which under the one-sided joint are the free ones: its law multiplies a
+    free joint's spring by 0.0, and an engaged one (like the paper's spring) gives a force
+    unless it sits exactly at rest.  False where there is no equilibrium (NaN forces)."""
+    return np.stack([np.all(np.asarray(f) == 0.0, axis=1) for f in (tmj_left, tmj_right)],
+                    axis=1)

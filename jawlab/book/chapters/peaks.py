@@ -65,6 +65,57 @@ def peaks_numbers(*, peaks, wide, teeth, tooth, m1_paper_parameters, is_paper
 
 
 
+def joint_numbers(*, peaks, teeth, model: str) -> dict[str, Any]:
+    """What the peaks page says of its joint model, by glue name: ``joint_note``, nothing
+    for the paper's spring (one equilibrium every pattern, the page as the paper's) and,
+    for the one-sided joint, how many of the tooth-and-pattern combinations have no
+    equilibrium (left out of every maximum) and how many several; the counts are the
+    ``patterns_without_equilibrium`` and ``patterns_with_several`` of ``peaks``."""
+    if model == "spring":
+        return {"joint_note": "", "n_without_equilibrium": 0, "n_with_several": 0}
+    per_tooth = peaks.groupby("tooth", sort=False)[
+        ["patterns_without_equilibrium", "patterns_with_several"]].first()
+    none = int(per_tooth.patterns_without_equilibrium.sum())
+    several = int(per_tooth.patterns_with_several.sum())
+    cases = 256 * len(teeth)
+    note = (f"This rerun's joints are one-sided (tmj.model {model}): a condyle pulled away "
+            f"from its fossa carries no force. Of the {cases} combinations of tooth and "
+            f"pattern, {none} have no static equilibrium (no choice of joints pressed in and "
+            "left free holds the mandible within the model's validity domain) and are left "
+            f"out of every maximum below, and {several} have more than one, of which the "
+            "first is used, in the order both joints pressed in, the left alone, the right "
+            "alone, neither (the chapter on the joint and the living jaw explains both).")
+    return {"joint_note": note, "n_without_equilibrium": none, "n_with_several": several}
+
+
+def free_numbers(*, equilibria, free_patterns, free_travel_mm, free_rotation_deg, tooth
+                 ) -> dict[str, Any]:
+    """The displacement section's words for its joint model: ``disp_over``, the patterns
+    its figures and tables count (all 256 under the paper's spring, ``equilibria`` None;
+    under the one-sided joint those whose equilibrium seats both condyles), and
+    ``disp_free_note``, nothing for the spring and, for the one-sided joint, how many of
+    the ``equilibria`` at ``tooth`` leave a condyle free, how far it travels and how far
+    the mandible turns then (:class:`~jawlab.experiments.displacement.DisplacementSummary`)."""
+    if equilibria is None:
+        return {"disp_over": "the 256 patterns", "disp_free_note": ""}
+    out: dict[str, Any] = {"disp_over": "the patterns whose equilibrium seats both condyles",
+                           "disp_equilibria": equilibria, "disp_free_patterns": free_patterns}
+    if free_patterns == 0:
+        out["disp_free_note"] = (f"Under this rerun's one-sided joint, every one of the "
+                                 f"{equilibria} patterns with an equilibrium with the food at "
+                                 f"{tooth} keeps both condyles in their fossae.")
+        return out
+    out["disp_free_note"] = (
+        f"Under this rerun's one-sided joint, {free_patterns} of the {equilibria} patterns "
+        f"with an equilibrium with the food at {tooth} leave a condyle out of its fossa: it "
+        f"carries no force and travels up to {free_travel_mm:.1f} mm, while the mandible "
+        f"pivots about the other condyle, turning by up to {free_rotation_deg:.1f}°. Those "
+        "equilibria are not the small elastic movements this section is about, so its "
+        "figures and tables count only the equilibria with both condyles seated (a dash in "
+        "a table: none at that tooth or level; the joint chapter shows the others).")
+    return out
+
+
 #: Travers et al. (2000), in vivo (optoelectronic jaw tracking of 27 adult women): the mean
 #: straight-line distance the condyles moved in maximum mouth opening (mm).
 TRAVERS2000_OPENING_MM = 11.9
