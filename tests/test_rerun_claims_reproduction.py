@@ -304,7 +304,7 @@ def test_peaks_page_says_what_its_joint_model_leaves_out(contrast):
     params = load_params(None, list(rerun_pages.overrides(contrast)))
     if params.tmj_model == "spring":
         assert (g["joint_note"], g["disp_free_note"]) == ("", "")
-        assert g["disp_over"] == "the 256 patterns"
+        assert g["disp_over"] == g["disp_legend"] == "the 256 patterns"
         return
     counts = every.groupby("tooth", sort=False)[
         ["patterns_without_equilibrium", "patterns_with_several"]].first().sum()
@@ -331,6 +331,7 @@ def test_peaks_page_says_what_its_joint_model_leaves_out(contrast):
     assert (g["disp_equilibria"], g["disp_free_patterns"]) == (has, free) and free > 0
     assert f"{free} of the {has} patterns with an equilibrium" in g["disp_free_note"]
     assert g["disp_over"] == "the patterns whose equilibrium seats both condyles"
+    assert g["disp_legend"] == "the seated equilibria"  # Fig. P1's legend
 
 
 # --- contributions

@@ -411,11 +411,13 @@ DISPLACEMENT_STYLE: dict[str, dict] = {
 
 
 def displacement_figure(by_tooth: pd.DataFrame, by_stiffness: pd.DataFrame, *,
-                        reference_mm: float | None = None, reference_label: str = "") -> Figure:
+                        reference_mm: float | None = None, reference_label: str = "",
+                        over: str = "the 256 patterns") -> Figure:
     """How far the jaw moves: the displacement (mm) of each condyle and of the bite point,
     (a) with the food at each tooth, (b) against the TMJ stiffness and (c) the food
     stiffness (``by_stiffness``: at one tooth); the peak over the patterns (solid) and the all-muscles pattern
     (dashed).  ``reference_mm``: a measured condylar translation, drawn as a dotted line.
+    ``over``: the patterns the peak is taken over, as the legend names them.
     The frames are those of :class:`jawlab.experiments.displacement.DisplacementSummary`."""
     fig, axes = plt.subplots(1, 3, figsize=(7.4, 3.5), sharey=True, layout="constrained",
                              gridspec_kw={"width_ratios": [1.5, 1, 1]})
@@ -453,7 +455,7 @@ def displacement_figure(by_tooth: pd.DataFrame, by_stiffness: pd.DataFrame, *,
     axes[0].set_ylim(0, None)
     handles = [Line2D([], [], color=s["color"], marker=s["marker"], label=s["label"])
                for s in DISPLACEMENT_STYLE.values()]
-    handles += [Line2D([], [], color="0.2", linestyle="-", label="peak over the 256 patterns"),
+    handles += [Line2D([], [], color="0.2", linestyle="-", label=f"peak over {over}"),
                 Line2D([], [], color="0.2", linestyle="--", label="all eight muscles")]
     if reference_mm is not None:
         handles.append(Line2D([], [], color="0.35", linestyle=":", label=reference_label))

@@ -92,13 +92,16 @@ def free_numbers(*, equilibria, free_patterns, free_travel_mm, free_rotation_deg
                  ) -> dict[str, Any]:
     """The displacement section's words for its joint model: ``disp_over``, the patterns
     its figures and tables count (all 256 under the paper's spring, ``equilibria`` None;
-    under the one-sided joint those whose equilibrium seats both condyles), and
+    under the one-sided joint those whose equilibrium seats both condyles; ``disp_legend``
+    the same for Fig. P1's legend), and
     ``disp_free_note``, nothing for the spring and, for the one-sided joint, how many of
     the ``equilibria`` at ``tooth`` leave a condyle free, how far it travels and how far
     the mandible turns then (:class:`~jawlab.experiments.displacement.DisplacementSummary`)."""
     if equilibria is None:
-        return {"disp_over": "the 256 patterns", "disp_free_note": ""}
+        return {"disp_over": "the 256 patterns", "disp_legend": "the 256 patterns",
+                "disp_free_note": ""}
     out: dict[str, Any] = {"disp_over": "the patterns whose equilibrium seats both condyles",
+                           "disp_legend": "the seated equilibria",
                            "disp_equilibria": equilibria, "disp_free_patterns": free_patterns}
     if free_patterns == 0:
         out["disp_free_note"] = (f"Under this rerun's one-sided joint, every one of the "
