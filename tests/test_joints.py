@@ -188,3 +188,18 @@ def test_a_top_input_is_clear_only_when_the_intervals_part():
     assert out.top_spring == ("p", "q") and out.clear_spring
     assert not out.clear_unilateral  # 0.32 - 0.05 < 0.30 + 0.05
     assert out.rho_unilateral == pytest.approx(1.0)
+
+
+def test_the_peaks_page_refuses_a_tooth_where_no_equilibrium_seats_both_condyles():
+    """With every equilibrium at the tooth leaving a condyle free (tmj.normal=[0,0,-1] at
+    M1: 78 of 78), the displacement section has nothing to count: one sentence why and what
+    to try, where it failed on an empty maximum ('Encountered all NA values')."""
+    from jawlab.book.chapters import peaks as chapter
+
+    with pytest.raises(ValueError, match=r"no equilibrium with the food at M1 keeps both "
+                                         r"condyles.*78 of 78.*-p tooth.*tmj.normal"):
+        chapter.free_numbers(equilibria=78, free_patterns=78, free_travel_mm=40.0,
+                             free_rotation_deg=30.0, tooth="M1")
+    words = chapter.free_numbers(equilibria=78, free_patterns=77, free_travel_mm=40.0,
+                                 free_rotation_deg=30.0, tooth="M1")
+    assert "77 of the 78 patterns with an equilibrium" in words["disp_free_note"]

@@ -103,6 +103,14 @@ def free_numbers(*, equilibria, free_patterns, free_travel_mm, free_rotation_deg
     out: dict[str, Any] = {"disp_over": "the patterns whose equilibrium seats both condyles",
                            "disp_legend": "the seated equilibria",
                            "disp_equilibria": equilibria, "disp_free_patterns": free_patterns}
+    if free_patterns >= equilibria:
+        # Nothing for the section to show (its numbers would all be NaN): say why, and what
+        # to change, rather than fail on an empty maximum.
+        raise ValueError(
+            f"no equilibrium with the food at {tooth} keeps both condyles in their fossae "
+            f"under this one-sided joint ({free_patterns} of {equilibria} leave one free), so "
+            "the section on how far the jaw moves has nothing to show; rerun with another "
+            "tooth (-p tooth) or another tmj.normal")
     if free_patterns == 0:
         out["disp_free_note"] = (f"Under this rerun's one-sided joint, every one of the "
                                  f"{equilibria} patterns with an equilibrium with the food at "
