@@ -22,7 +22,7 @@ def main(argv: Sequence[str] | None = None) -> NoReturn:
     from jawlab.cli import main as cli_main
 
     code = cli_main(argv, handle_signals=False)
-    if interrupts.interrupted() or code == interrupts.EXIT_INTERRUPTED:
+    if code == interrupts.EXIT_INTERRUPTED:  # (a signal since: finish says it too)
         interrupts.exit_now()  # no interpreter shutdown: nothing left of this run needs it
     # Not back to Python's shutdown, which resets the signals to their defaults before it
     # tears the modules down: a Ctrl-C there killed the command by the signal, silently.

@@ -37,6 +37,14 @@ def _assert_clean(ending, within: float) -> None:
     assert not ending.survivors, ending.summary()
 
 
+def _python(code: str):
+    """``code`` run by this Python in a process of its own (its status and output)."""
+    import subprocess
+
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+
+
 def test_the_console_script_starts_with_the_signal_handling():
     """The entry point is the light module, not the command line's (which imports numpy,
     pandas, MuJoCo and numba before any handler could be installed)."""
@@ -61,14 +69,11 @@ def test_an_interrupt_after_the_work_in_the_shutdown_is_one_line(sig, tmp_path):
     (its exit handlers: here one that sends the signal): status 130 and the one line.  It
     used to raise in the shutdown, and the process died of the signal (-2) saying nothing
     (a sweep interrupted as it ended)."""
-    import subprocess
-
     code = ("import atexit, os, signal, sys\n"
             f"atexit.register(lambda: os.kill(os.getpid(), {int(SIGNALS[sig])}))\n"
             "from jawlab.__main__ import main\n"
             f"sys.exit(main(['params', '-o', {str(tmp_path / 'p.toml')!r}]))\n")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=60)
+    done = _python(code)
     assert (tmp_path / "p.toml").is_file()
     assert done.returncode == 130, (done.returncode, done.stderr)
     assert done.stderr.splitlines()[-1:] == ["jawlab: interrupted"], done.stderr
@@ -81,8 +86,6 @@ def test_an_interrupt_inside_a_finaliser_prints_no_traceback():
     WeakValueDictionary...remove' and a traceback before the one line).  The interrupt
     cannot unwind from there; it is dropped quietly, and the command still ends with the
     one line and 130."""
-    import subprocess
-
     code = ("import os, signal, sys\n"
             "from jawlab import interrupts\n"
             "interrupts.install('jawlab', owned=True)\n"
@@ -91,8 +94,7 @@ def test_an_interrupt_inside_a_finaliser_prints_no_traceback():
             "    def __del__(self): os.kill(os.getpid(), signal.SIGINT)\n"
             "Dying()  # its finaliser runs now, and the handler raises inside it\n"
             "interrupts.finish(0)\n")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=60)
+    done = _python(code)
     assert (done.returncode, done.stderr) == (130, "jawlab: interrupted\n")
 
 
@@ -104,16 +106,13 @@ def test_no_signal_can_land_in_the_interpreters_teardown(sig, tmp_path):
     it 10 times in 15, 1 to 100 ms after the 'wrote' line).  The command now ends before
     that teardown: an object that signals the process as the modules are torn down is
     never reached, and the command's own status stands."""
-    import subprocess
-
     code = ("import os, signal, sys\n"
             "class Late:\n"
             f"    def __del__(self): os.kill(os.getpid(), {int(SIGNALS[sig])})\n"
             "late = Late()  # a global of __main__: deleted in the modules' teardown\n"
             "from jawlab.__main__ import main\n"
             f"sys.exit(main(['params', '-o', {str(tmp_path / 'p.toml')!r}]))\n")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=60)
+    done = _python(code)
     assert (done.returncode, done.stderr) == (0, "")
     assert (tmp_path / "p.toml").is_file()
 
