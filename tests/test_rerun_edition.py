@@ -138,7 +138,7 @@ def test_peaks_headlines_and_their_difference():
     table = headline.side_by_side(rerun, paper)
     np.testing.assert_allclose(table.rerun_value, 2 * table.paper_value)
     np.testing.assert_allclose(table.difference, table.rerun_value - table.paper_value)
-    assert table.changed.sum() == (table.difference != 0).sum()
+    assert table.changed.sum() == (table.difference.abs() >= 0.05).sum()
     missing = headline.side_by_side(rerun, None)
     assert missing.paper_value.isna().all() and missing.changed.isna().all()
     assert (headline.display_frame(missing)["Paper's parameters"] == "not computed").all()
@@ -166,6 +166,23 @@ def test_global_keeps_the_top_three_of_either_run_and_marks_are_text():
                               headline.headlines("scorecard", read({"scorecard.csv": card}), ""))
     assert list(t.changed) == [True, False, False, False]
     assert list(headline.display_frame(t).Difference) == ["changed", "same", "same", "same"]
+
+
+def test_a_number_changed_only_if_it_shows_changed_and_no_zero_has_a_sign():
+    """A peak that moved by 1e-11 N is shown the same, so it is "0" and not changed (it was
+    "+0.0" and changed, or "−0.0"); the difference shown is that of the numbers shown."""
+    def rows(values):
+        return pd.DataFrame([{"page": "peaks", "key": f"k{i}", "quantity": f"q{i}", "unit": u,
+                              "value": v, "text": "", "rank": np.nan}
+                             for i, (v, u) in enumerate(values)])
+    paper = rows([(100.0, "N"), (100.0, "N"), (1.04, "N"), (0.5, ""), (12.0, "%")])
+    rerun = rows([(100.0 + 1e-11, "N"), (100.0 - 1e-11, "N"), (1.06, "N"), (0.499, ""),
+                  (12.4, "%")])
+    table = headline.side_by_side(rerun, paper)
+    assert list(table.changed) == [False, False, True, False, False]
+    assert list(headline.display_frame(table).Difference) == ["0", "0", "+0.1", "0", "0"]
+    bigger = headline.side_by_side(rows([(90.0, "N")]), rows([(100.0, "N")]))
+    assert list(headline.display_frame(bigger).Difference) == ["\u221210.0"]
 
 
 @pytest.mark.parametrize("page", sorted(headline.PAGES))
@@ -433,7 +450,7 @@ def test_whole_book_rerun_stages_the_banner_the_intro_table_and_its_own_suppleme
     monkeypatch.setattr(nbrerun, "execute_all", lambda jobs, workers, **kw: [
         execute(src, dst) for src, dst, _ in jobs] and {})
     monkeypatch.setattr(nbrerun, "execute_notebook",
-                        lambda src, dst, params, env: execute(src, dst) or (None, 0.0))
+                        lambda src, dst, params, env, **kw: execute(src, dst) or (None, 0.0))
     monkeypatch.setattr(nbrerun, "write_supplement",
                         lambda root, staging, facts, target: target.write_bytes(b"") or target)
 
@@ -501,7 +518,7 @@ def test_the_default_build_carries_none_of_it(tmp_path, monkeypatch):
     monkeypatch.setattr(book, "execute_all", lambda jobs, workers, **kw: sources.extend(
         src for src, _, _ in jobs) or {})
     monkeypatch.setattr(book, "execute_notebook",
-                        lambda src, dst, params, env: sources.append(src) or (None, 0.0))
+                        lambda src, dst, params, env, **kw: sources.append(src) or (None, 0.0))
     monkeypatch.setattr(book, "write_supplement",
                         lambda root, staging, facts, target: target.write_bytes(b"") or target)
     monkeypatch.setattr(book, "jupyter_book", lambda src, out, **kw: (out / "_build" / "html", ""))

@@ -158,7 +158,9 @@ def headlines(page: str, read: Reader, tooth: str) -> pd.DataFrame:
 def side_by_side(rerun: pd.DataFrame, paper: pd.DataFrame | None) -> pd.DataFrame:
     """The rerun's headline quantities beside the paper's parameters' (matched by key; a
     ranked quantity is kept if it is in the top :data:`TOP` of either).  ``difference`` is
-    rerun minus paper; ``changed`` says whether a text value (a mark) differs."""
+    rerun minus paper; ``changed`` says whether a text value (a mark) differs, or a number
+    as the page shows it (:func:`shown_number`): a peak that moved by 1e-11 N is the same
+    peak to the reader, and "changed" beside two equal numbers would not be true."""
     if paper is None:
         paper = rerun.iloc[0:0]
     both = rerun.merge(paper[["key", "value", "text", "rank"]], on="key", how="left",
@@ -180,7 +182,10 @@ def side_by_side(rerun: pd.DataFrame, paper: pd.DataFrame | None) -> pd.DataFram
     out.loc[~texts, "changed"] = pd.NA
     if len(out):
         numeric = ~texts & out.paper_value.notna()
-        out.loc[numeric, "changed"] = (out.difference[numeric] != 0).to_numpy()
+        out.loc[numeric, "changed"] = [
+            shown_number(r, u) != shown_number(p, u) for r, p, u in
+            zip(out.rerun_value[numeric], out.paper_value[numeric], out.unit[numeric],
+                strict=True)]
     return out.reset_index(drop=True)[SIDE_COLUMNS]
 
 
@@ -228,25 +233,33 @@ NOT_COMPUTED = ("not computed in this rerun (they cost as much as the page); rer
                 "an earlier rerun with the paper's parameters")
 
 
-def _number(value: float, unit: str) -> str:
+#: Decimals a headline number is shown with, by unit (others: two).
+DECIMALS = {"N": 1, "%": 0}
+
+
+def shown_number(value: float, unit: str) -> str:
+    """``value`` as the side-by-side table shows it ("–" if missing)."""
     if value != value:
         return "–"
-    if unit == "N":
-        return f"{value:.1f}"
-    if unit == "%":
-        return f"{value:.0f}"
-    return f"{value:.2f}"
+    return f"{value:.{DECIMALS.get(unit, 2)}f}"
 
 
-def _signed(value: float, unit: str) -> str:
-    return "–" if value != value else (_number(value, unit) if value < 0 else
-                                       "+" + _number(value, unit)).replace("-", "\u2212")
+def _difference(rerun: float, paper: float, unit: str) -> str:
+    """This rerun minus the paper's parameters' as the table shows them, signed ("0" for
+    none, so that no "+0.0" or "−0.0" stands beside two equal numbers)."""
+    if rerun != rerun or paper != paper:
+        return "–"
+    digits = DECIMALS.get(unit, 2)
+    value = round(float(shown_number(rerun, unit)) - float(shown_number(paper, unit)), digits)
+    if value == 0:
+        return "0"
+    return (f"{value:.{digits}f}" if value < 0 else f"+{value:.{digits}f}").replace("-", "\u2212")
 
 
 def display_frame(table: pd.DataFrame, *, with_page: bool = False) -> pd.DataFrame:
     """The side-by-side table as the page shows it (text, one column per value)."""
     def shown(value, text, unit):
-        return text if text else _number(value, unit)
+        return text if text else shown_number(value, unit)
 
     out = pd.DataFrame({
         "Quantity": [f"{q} ({u})" if u else q for q, u in zip(table.quantity, table.unit,
@@ -257,10 +270,10 @@ def display_frame(table: pd.DataFrame, *, with_page: bool = False) -> pd.DataFra
         "This rerun": [shown(v, t, u) for v, t, u in zip(table.rerun_value, table.rerun_text,
                                                          table.unit, strict=True)],
         "Difference": [("changed" if c is True else "same" if c is False else "–") if t
-                       else _signed(d, u)
-                       for d, t, c, u in zip(table.difference, table.rerun_text,
-                                             table.changed.astype(object), table.unit,
-                                             strict=True)],
+                       else _difference(r, p, u)
+                       for r, p, t, c, u in zip(table.rerun_value, table.paper_value,
+                                                table.rerun_text, table.changed.astype(object),
+                                                table.unit, strict=True)],
     })
     if with_page:
         out.insert(0, "Page", list(table.page))
