@@ -235,7 +235,7 @@ def test_build_and_reruns_point_every_kernel_at_one_store(tmp_path, monkeypatch)
     for module in (book, nbrerun):  # the build and the rerun
         monkeypatch.setattr(module, "execute_all", execute_all)
         monkeypatch.setattr(module, "execute_notebook",
-                            lambda src, dst, params, env: last.append((src, env)) or (None, 0.0))
+                            lambda src, dst, params, env, **kw: last.append((src, env)) or (None, 0.0))
     monkeypatch.setattr(book, "jupyter_book", lambda src, out, **kw: (out / "_build" / "html", ""))
     monkeypatch.setattr(book, "check_html", lambda html: [])
     root = copy_of_the_book(tmp_path / "project")
@@ -587,3 +587,32 @@ def test_kernels_read_this_venvs_font_list_not_a_shared_one(monkeypatch):
     os.environ["MPLCONFIGDIR"] = "/somewhere/mine"
     ex._kernel_environment()
     assert os.environ["MPLCONFIGDIR"] == "/somewhere/mine"
+
+
+def test_a_failed_cell_points_to_its_notebook_only_where_that_notebook_is_kept(tmp_path,
+                                                                               monkeypatch):
+    """The build keeps _build/executed, so its line names the failed notebook; a rerun
+    discards its staging folder on failure, and its line used to point into it all the
+    same ("see …/.jawlab-staging-…/peaks.ipynb", a path that led nowhere)."""
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(
+        "raise ValueError('no equilibrium here')")])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    nbformat.write(nb, tmp_path / "bad.ipynb")
+    dst = tmp_path / "out" / "bad.ipynb"
+    kept, _ = execution.execute_notebook(tmp_path / "bad.ipynb", dst)
+    assert kept == f"bad: cell 1 raised ValueError: no equilibrium here (see {dst})"
+    gone, _ = execution.execute_notebook(tmp_path / "bad.ipynb", dst, kept=False)
+    assert gone == "bad: cell 1 raised ValueError: no equilibrium here"
+
+    seen = {}
+
+    def execute_all(jobs, workers, **kw):
+        seen.update(kw)
+        raise book.BookError("stop here")
+
+    monkeypatch.setattr(nbrerun, "execute_all", execute_all)
+    root = copy_of_the_book(tmp_path / "project")
+    with pytest.raises(book.BookError):
+        nbrerun.rerun(root, ["model"], {"model": {}}, tmp_path / "rerun", html=False)
+    assert seen.get("kept") is False

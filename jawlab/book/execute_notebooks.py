@@ -86,9 +86,12 @@ def _ipc_kernel_manager(folder: str) -> type:
 
 
 def execute_notebook(src: Path, dst: Path, parameters: Mapping[str, Any] | None = None,
-                     env: Mapping[str, str] | None = None) -> tuple[str | None, float]:
+                     env: Mapping[str, str] | None = None, *,
+                     kept: bool = True) -> tuple[str | None, float]:
     """Execute ``src`` into ``dst`` (cwd: dst's folder), with ``env`` added to the kernel's
-    environment.  Returns (None on success, else one line; seconds taken)."""
+    environment.  Returns (None on success, else one line; seconds taken).  ``kept``: the
+    failed notebook stays at ``dst`` afterwards, so the line points to it (a rerun discards
+    its staging folder on failure, and a path that leads nowhere would only mislead)."""
     import logging
 
     import papermill
@@ -116,15 +119,16 @@ def execute_notebook(src: Path, dst: Path, parameters: Mapping[str, Any] | None 
             extra_arguments=["--IPKernelApp.log_level=CRITICAL"],
         )
     except PapermillExecutionError as exc:
-        error = f"{src.stem}: cell {exc.exec_count} raised {exc.ename}: {exc.evalue} (see {dst})"
+        error = (f"{src.stem}: cell {exc.exec_count} raised {exc.ename}: {exc.evalue}"
+                 + (f" (see {dst})" if kept else ""))
         return error, time.perf_counter() - t0
     except CellTimeoutError:
         return (f"{src.stem}: a cell ran longer than {CELL_TIMEOUT} s (a busy or slow machine, "
                 "or sizes too large for it: rerun when it is quieter, or with smaller sizes, "
-                f"e.g. -p sobol_n 256; see {dst})"), time.perf_counter() - t0
+                f"e.g. -p sobol_n 256{f'; see {dst}' if kept else ''})"), time.perf_counter() - t0
     except DeadKernelError:
-        return (f"{src.stem}: the notebook's kernel died (out of memory, or killed); see "
-                f"{dst}"), time.perf_counter() - t0
+        return (f"{src.stem}: the notebook's kernel died (out of memory, or killed)"
+                + (f"; see {dst}" if kept else "")), time.perf_counter() - t0
     finally:
         shutil.rmtree(sockets, ignore_errors=True)
         for key, value in saved.items():
@@ -238,11 +242,12 @@ def progress_line(path: Path) -> str | None:
 def execute_all(jobs: Sequence[tuple[Path, Path, Mapping[str, Any]]], workers: int, *,
                 after: Mapping[str, Sequence[str]] | None = None,
                 env: Mapping[str, str] | None = None, report=None,
-                progress: ProgressPrinter | None = None) -> dict[str, float]:
+                progress: ProgressPrinter | None = None, kept: bool = True) -> dict[str, float]:
     """Execute notebooks, ``workers`` at a time, each starting only once the notebooks it
     runs after (``after``, default :data:`RUNS_AFTER`; names are the executed files' stems)
     have finished.  ``env`` is added to every kernel's environment; ``report(name, seconds,
-    error)`` is called as each one ends; ``progress`` prints how each is getting on.
+    error)`` is called as each one ends; ``progress`` prints how each is getting on;
+    ``kept``: a failed notebook stays where it was written (:func:`execute_notebook`).
     Returns the seconds each took; raises
     :class:`BookError` listing the failures (a notebook whose dependency failed still runs:
     it computes what the store lacks)."""
@@ -272,7 +277,7 @@ def execute_all(jobs: Sequence[tuple[Path, Path, Mapping[str, Any]]], workers: i
 
     if workers <= 1 or len(order) <= 1:
         for name in order:
-            finished(name, execute_notebook(*by_name[name], env_of(name)))
+            finished(name, execute_notebook(*by_name[name], env_of(name), kept=kept))
     else:
         done: set[str] = set()
         pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
@@ -283,7 +288,8 @@ def execute_all(jobs: Sequence[tuple[Path, Path, Mapping[str, Any]]], workers: i
             while waiting or running:
                 for name in [n for n in waiting if needs[n] <= done][: workers - len(running)]:
                     waiting.remove(name)
-                    running[pool.submit(execute_notebook, *by_name[name], env_of(name))] = name
+                    running[pool.submit(execute_notebook, *by_name[name], env_of(name),
+                                        kept=kept)] = name
                 complete, _ = wait(running, return_when=FIRST_COMPLETED)
                 for future in complete:
                     name = running.pop(future)

@@ -170,8 +170,9 @@ def _rerun_into(root: Path, names: Sequence[str], values: Mapping[str, Mapping[s
     chapters = [j for j in jobs if j[1].stem != PROVENANCE_PAGE]
     timing = {"prefix": "jawlab", "stream": sys.stderr}
     with ProgressPrinter("jawlab", sys.stderr) as progress:
+        # kept=False: a failure discards the staging folder, so no line may point into it.
         seconds = execute_all(chapters, default_workers(len(chapters)) if chapters else 1,
-                              env=env, progress=progress,
+                              env=env, progress=progress, kept=False,
                               report=lambda *a: print_timing(*a, **timing)) if chapters else {}
     # What made the results, the rerun's inputs included; then the page that says so.
     facts = provenance.collect(root, build_start=started, build_end=provenance.now(),
@@ -182,7 +183,8 @@ def _rerun_into(root: Path, names: Sequence[str], values: Mapping[str, Mapping[s
     for src, dst, params in jobs:
         if dst.stem == PROVENANCE_PAGE:
             error, took = execute_notebook(
-                src, dst, params, {**env, provenance.PROVENANCE_ENV: str(facts_path.resolve())})
+                src, dst, params, {**env, provenance.PROVENANCE_ENV: str(facts_path.resolve())},
+                kept=False)
             print_timing(PROVENANCE_PAGE, took, error, **timing)
             if error:
                 raise BookError(error)
