@@ -11,7 +11,7 @@ import re
 import numpy as np
 import pandas as pd
 import pytest
-from rerun_pages import CONTRASTS, rerun_page
+from rerun_pages import CONTRASTS, JOINT_CONTRASTS, overrides, rerun_page
 
 from jawlab.model.names import in_sentence, parameter_label
 from jawlab.paper.compare import FLAG_PERCENT, TOLERANCES_N
@@ -33,7 +33,12 @@ def _count_phrase_agrees(text: str) -> None:
 
 
 # ------------------------------------------------------------------ sensitivity
-@pytest.fixture(scope="module", params=sorted(CONTRASTS))
+#: The parameter contrasts, and the joint models' that rerun the one-at-a-time page.
+SENSITIVITY_CONTRASTS = sorted(CONTRASTS) + sorted(
+    c for c, (_, pages) in JOINT_CONTRASTS.items() if "sensitivity" in pages)
+
+
+@pytest.fixture(scope="module", params=SENSITIVITY_CONTRASTS)
 def sensitivity(request):
     page = rerun_page("sensitivity", request.param)
     c = page.tables["sensitivity-table4-comparison.csv"]
@@ -104,6 +109,41 @@ def test_the_ranking_and_the_stars_follow_the_cells(sensitivity):
     assert g["right_flags"] == n
     assert g["right_flags_text"] == ({0: "no cells pass", 1: "1 cell passes"}.get(n)
                                      or f"{n} cells pass")
+
+
+def test_the_page_says_what_its_joint_model_leaves_out(sensitivity):
+    """Under a one-sided joint the page counts the design's cases without an equilibrium
+    (and with several) as its own design solved again gives them, and its Table 4 is over
+    the others; under the spring it says nothing of it."""
+    from jawlab.experiments import oat
+    from jawlab.experiments.oat import table4_from_peaks
+    from jawlab.model.params import load_params
+    from jawlab.solvers.peaks import COUNT_COLUMNS
+
+    page, c = sensitivity
+    g = page.glue
+    params = load_params(None, list(overrides(page.contrast)))
+    if params.tmj_model == "spring":
+        assert (g["joint_note"], g["oat_without_equilibrium"]) == ("", 0)
+        return
+    rows = oat(params, tooth=g["tooth"], solver=g["solver"]).peak_rows()
+    per_set = rows.groupby("set")[list(COUNT_COLUMNS)].first()
+    none, several = (int(per_set[col].sum()) for col in COUNT_COLUMNS)
+    assert g["oat_without_equilibrium"] == none > 0
+    assert g["oat_with_several"] == several
+    note = g["joint_note"]
+    assert f"Of the {256 * len(per_set):,} cases" in note
+    assert f"{none:,} have no static equilibrium" in note
+    low, high = per_set[COUNT_COLUMNS[0]].min(), per_set[COUNT_COLUMNS[0]].max()
+    assert f"between {low} and {high} of its 256 patterns" in note
+    assert ("no equilibrium at all" in note) == bool((per_set[COUNT_COLUMNS[0]] == 256).any())
+    ours = table4_from_peaks(rows).set_index(["parameter", "location", "direction"])
+    shown = c.set_index(["parameter", "location", "direction"])
+    common = shown.index.intersection(ours.index)  # the page's rows but the best estimate
+    assert len(common) == len(ours)
+    for col in ("min_N", "max_N"):
+        np.testing.assert_allclose(shown[col].loc[common], ours[col].loc[common], rtol=0,
+                                   atol=1e-6)
 
 
 # ------------------------------------------------------------------ global

@@ -310,7 +310,7 @@ def test_peaks_page_says_what_its_joint_model_leaves_out(contrast):
         ["patterns_without_equilibrium", "patterns_with_several"]].first().sum()
     assert g["n_without_equilibrium"] == int(counts.patterns_without_equilibrium) > 0
     assert g["n_with_several"] == int(counts.patterns_with_several)
-    assert f"{g['n_without_equilibrium']} have no static equilibrium" in g["joint_note"]
+    assert f"{g['n_without_equilibrium']:,} have no static equilibrium" in g["joint_note"]
     (eq,) = solve_teeth(params, [g["disp_tooth"]], solver=g["solver"])  # the page's
     d = point_displacements(params, g["disp_tooth"], eq.qpos)
     # the equilibria with both condyles seated: both give a force

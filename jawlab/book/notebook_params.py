@@ -25,7 +25,7 @@ SOLVER_DEFAULTS = {"joints": "kernel"}
 #: and the peaks chapter says what a one-sided joint leaves out (the patterns without an
 #: equilibrium, the condyles it leaves free).  The others' prose was written for the
 #: spring, and some of their analyses need every pattern's equilibrium.
-JOINT_MODEL_NOTEBOOKS = ("joints", "peaks")
+JOINT_MODEL_NOTEBOOKS = ("joints", "peaks", "sensitivity")
 
 
 @dataclass(frozen=True)
@@ -296,8 +296,9 @@ def check_values(values: Mapping[str, Any], defaults: Mapping[str, Parameter],
         shown = tooth if isinstance(tooth, str) and tooth and tooth == tooth.strip() else repr(tooth)
         raise UsageError(f"-p tooth {shown}: unknown tooth (known: {', '.join(params.teeth)})")
     if notebook not in JOINT_MODEL_NOTEBOOKS:
-        check_joint_model(params, "the book's notebooks but "
-                          + " and ".join(JOINT_MODEL_NOTEBOOKS))
+        from jawlab.book.prose import and_list
+
+        check_joint_model(params, f"the book's notebooks but {and_list(JOINT_MODEL_NOTEBOOKS)}")
     if value("solver") not in solvers:
         raise UsageError(f"-p solver: {value('solver')!r} is not one of {', '.join(solvers)}")
     workers = value("workers")

@@ -9,8 +9,10 @@ from typing import Any
 import numpy as np
 
 from jawlab.book import tables as report
+from jawlab.book.chapters.joints import one_sided_note
 from jawlab.book.chapters.scope import scope_words
 from jawlab.book.prose import stiffer_word
+from jawlab.model.patterns import N_PATTERNS
 from jawlab.paper.scorecard import ALMOST_ALL, HALF_BAND
 
 
@@ -77,14 +79,9 @@ def joint_numbers(*, peaks, teeth, model: str) -> dict[str, Any]:
         ["patterns_without_equilibrium", "patterns_with_several"]].first()
     none = int(per_tooth.patterns_without_equilibrium.sum())
     several = int(per_tooth.patterns_with_several.sum())
-    cases = 256 * len(teeth)
-    note = (f"This rerun's joints are one-sided (tmj.model {model}): a condyle pulled away "
-            f"from its fossa carries no force. Of the {cases} combinations of tooth and "
-            f"pattern, {none} have no static equilibrium (no choice of joints pressed in and "
-            "left free holds the mandible within the model's validity domain) and are left "
-            f"out of every maximum below, and {several} have more than one, of which the "
-            "first is used, in the order both joints pressed in, the left alone, the right "
-            "alone, neither (the chapter on the joint and the living jaw explains both).")
+    note = one_sided_note(model, cases=f"the {N_PATTERNS * len(teeth)} combinations of tooth "
+                          "and pattern", none=none, several=several,
+                          left_out="left out of every maximum below")
     return {"joint_note": note, "n_without_equilibrium": none, "n_with_several": several}
 
 

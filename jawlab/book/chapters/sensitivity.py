@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from jawlab.book.chapters.joints import one_sided_note
 from jawlab.book.oat_tables import (
     cell_keys,
     cell_keys_list,
@@ -28,6 +29,7 @@ from jawlab.model.names import (
     output_label,
     parameter_label,
 )
+from jawlab.model.patterns import N_PATTERNS
 from jawlab.paper.compare import TOLERANCES_N, cell, row_max_percent
 
 #: The larger of the two tolerances: a cell "within" the paper's is within this (N).
@@ -46,6 +48,30 @@ def sensitivity_numbers(*, comparison, elapsed, params, size, solver, summary, t
             **_flag_numbers(comparison),
             **_difference_figure_numbers(comparison),
             **_right_joint_and_ranking_numbers(comparison)}
+
+
+def joint_numbers(*, peak_rows, model: str) -> dict[str, Any]:
+    """What the one-at-a-time page says of its joint model, by glue name: ``joint_note``,
+    nothing for the paper's spring (an equilibrium for every case, the page as the
+    paper's) and, for a one-sided joint, how many of the design's cases have no equilibrium
+    (left out of every peak) and how many several, and the sets with none at all.
+    ``peak_rows``: :meth:`~jawlab.experiments.oat.OATResult.peak_rows`, whose count columns
+    are the same on every row of a set."""
+    if model == "spring":
+        return {"joint_note": "", "oat_without_equilibrium": 0, "oat_with_several": 0}
+    none_col, several_col = "patterns_without_equilibrium", "patterns_with_several"
+    per_set = peak_rows.groupby("set")[[none_col, several_col]].first()
+    none, several = int(per_set[none_col].sum()), int(per_set[several_col].sum())
+    empty = int((per_set[none_col] == N_PATTERNS).sum())
+    detail = (f"A set leaves out between {int(per_set[none_col].min())} and "
+              f"{int(per_set[none_col].max())} of its {N_PATTERNS} patterns"
+              + (f"; {counted(empty, 'set')} {'has' if empty == 1 else 'have'} no equilibrium "
+                 "at all, so no peak, and the ranges of Tables S3–S5 are over the other sets."
+                 if empty else "."))
+    note = one_sided_note(model, cases=f"the {N_PATTERNS * len(per_set):,} cases (a set and a "
+                          "muscle pattern)", none=none, several=several,
+                          left_out="left out of every peak of Tables S3–S5", detail=detail)
+    return {"joint_note": note, "oat_without_equilibrium": none, "oat_with_several": several}
 
 
 def _design_numbers(size, *, tooth, solver, elapsed) -> dict[str, Any]:
