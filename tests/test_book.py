@@ -616,3 +616,24 @@ def test_a_failed_cell_points_to_its_notebook_only_where_that_notebook_is_kept(t
     with pytest.raises(book.BookError):
         nbrerun.rerun(root, ["model"], {"model": {}}, tmp_path / "rerun", html=False)
     assert seen.get("kept") is False
+
+
+def test_table_p2_marks_each_peak_whose_equilibrium_leaves_a_condyle_free():
+    """Under a one-sided joint Table P2 shows the free condyle as a superscript on the force
+    (a column more did not fit the page) and downloads it as a column; the table is
+    otherwise the spring's."""
+    peaks = pd.DataFrame([("M1", loc, d, 10.0 * i + j, "none")
+                          for i, loc in enumerate(["tooth", "tmj_left", "tmj_right"])
+                          for j, d in enumerate(report.DIRECTION_ORDER)],
+                         columns=["tooth", "location", "direction", "force_N", "pattern"])
+    poses = peaks[["location", "direction"]].assign(free="none")
+    poses.loc[(poses.location == "tmj_right") & (poses.direction == "occlusion"), "free"] = "left"
+    poses.loc[(poses.location == "tooth") & (poses.direction == "left"), "free"] = "both"
+    at = report.peaks_at(peaks, "M1", poses)
+    plain = report.peaks_at(peaks, "M1")
+    pd.testing.assert_frame_equal(at.drop(columns="free"), plain)
+    marked = report.peak_force_marked(at)
+    assert sorted(m for m in marked if "<sup>" in m) == ["20.0<sup>L</sup>",
+                                                         "3.0<sup>L + R</sup>"]
+    assert [m for m, f in zip(marked, at.free, strict=True) if f == "none"] == [
+        f"{v:.1f}" for v, f in zip(at.force_N, at.free, strict=True) if f == "none"]

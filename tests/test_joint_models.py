@@ -259,13 +259,13 @@ def test_mujoco_dynamic_settles_only_where_the_kernel_finds_an_equilibrium(unila
     assert (dyn.tmj_left[both, 1] >= 0).all() and (dyn.tmj_right[both, 1] >= 0).all()
 
 
-@pytest.mark.parametrize("argv", [["notebook", "contributions", "--no-html"],
+@pytest.mark.parametrize("argv", [["notebook", "validation", "--no-html"],
                                   ["notebook", "all", "--no-html"]])
 def test_analyses_not_yet_taking_a_joint_model_refuse_it_in_one_line(argv, tmp_path, capsys):
     """Every command takes a one-sided joint but the book's chapters written for the
-    paper's spring (all but the joint, peaks and one-at-a-time chapters), which refuse it
-    before any kernel starts (exit 2), where they would have answered without saying that
-    some patterns had no equilibrium."""
+    paper's spring (all but the joint, peaks, one-at-a-time and contributions chapters),
+    which refuse it before any kernel starts (exit 2), where they would have answered
+    without saying that some patterns had no equilibrium."""
     from jawlab import cli
 
     status = cli.main([*argv, "--set", 'tmj.model="unilateral"', "-o", str(tmp_path / "out")])
@@ -557,7 +557,8 @@ def test_contributions_under_the_joint_model_regress_over_the_patterns_with_one(
     assert (models.steps == static_models.steps).all()
     _, spring = contributions(default_params(), tooth="M1", solver="kernel",
                               store_root=tmp_path / "c")
-    assert "patterns" not in spring and list(spring.columns) == list(models.columns[:-1])
+    assert "patterns" not in spring and list(spring.columns) == list(models.columns[:-2])
+    assert list(models.columns[-2:]) == ["patterns", "patterns_with_several"]
     status = cli.main(["contributions", "--solver", "kernel", "--set",
                        'tmj.model="unilateral"', "-o", str(tmp_path / "out"), "--cache",
                        str(tmp_path / "c")])

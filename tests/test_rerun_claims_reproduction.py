@@ -118,8 +118,17 @@ except ImportError:  # not there yet: the tests below skip
     rerun_pages = None
 CONTRASTS = sorted(rerun_pages.CONTRASTS) if rerun_pages else ["tmj_25k", "food_x0.1",
                                                                 "masseter_x1.5"]
-#: The peaks page also under the joint-model contrasts (the pages that take a model).
-PEAK_CONTRASTS = CONTRASTS + (sorted(rerun_pages.JOINT_CONTRASTS) if rerun_pages else [])
+
+
+def _with_joint_contrasts(page: str) -> list[str]:
+    """The parameter contrasts, and the joint-model contrasts that rerun ``page``."""
+    joint = rerun_pages.JOINT_CONTRASTS if rerun_pages else {}
+    return CONTRASTS + sorted(c for c, (_, pages) in joint.items() if page in pages)
+
+
+#: The pages that take a joint model, also under the joint-model contrasts.
+PEAK_CONTRASTS = _with_joint_contrasts("peaks")
+CONTRIBUTION_CONTRASTS = _with_joint_contrasts("contributions")
 slow = pytest.mark.slow
 
 
@@ -302,9 +311,11 @@ def test_peaks_page_says_what_its_joint_model_leaves_out(contrast):
     page = _page("peaks", contrast)
     g, every = page.glue, page.tables["peaks-all.csv"]
     params = load_params(None, list(rerun_pages.overrides(contrast)))
+    at = page.tables["peaks-at-tooth.csv"]
     if params.tmj_model == "spring":
-        assert (g["joint_note"], g["disp_free_note"]) == ("", "")
+        assert (g["joint_note"], g["disp_free_note"], g["p2_free_note"]) == ("", "", "")
         assert g["disp_over"] == g["disp_legend"] == "the 256 patterns"
+        assert "free" not in at
         return
     counts = every.groupby("tooth", sort=False)[
         ["patterns_without_equilibrium", "patterns_with_several"]].first().sum()
@@ -332,11 +343,25 @@ def test_peaks_page_says_what_its_joint_model_leaves_out(contrast):
     assert f"{free} of the {has} patterns with an equilibrium" in g["disp_free_note"]
     assert g["disp_over"] == "the patterns whose equilibrium seats both condyles"
     assert g["disp_legend"] == "the seated equilibria"  # Fig. P1's legend
+    # Table P2 marks the peaks whose equilibrium leaves a condyle free (each peak's pattern
+    # solved here again: the condyle whose force is exactly zero), and its caption says so.
+    from jawlab.book.tables import peaks_at
+    from jawlab.model.patterns import pattern_name
+
+    (here,) = solve_teeth(params, [g["tooth"]], solver=g["solver"])
+    index = {pattern_name(k): k for k in range(256)}
+    words = {(False, False): "none", (True, False): "left", (False, True): "right",
+             (True, True): "both"}
+    expected = [words[(not here.tmj_left[index[p]].any(), not here.tmj_right[index[p]].any())]
+                for p in peaks_at(every, g["tooth"]).pattern]  # Table P2's rows, in order
+    assert list(at.free) == expected
+    assert "none" in expected and set(expected) != {"none"}
+    assert "A superscript L or R" in g["p2_free_note"]
 
 
 # --- contributions
 @slow
-@pytest.mark.parametrize("contrast", CONTRASTS)
+@pytest.mark.parametrize("contrast", CONTRIBUTION_CONTRASTS)
 def test_contributions_page_words_follow_its_tables(contrast):
     page = _page("contributions", contrast)
     g, t = page.glue, page.tables
@@ -360,6 +385,35 @@ def test_contributions_page_words_follow_its_tables(contrast):
     cell = tidy[(tidy.location == "tmj_left") & (tidy.muscle == "masseter_left")
                 & (tidy.direction == "occlusion")].contribution_N
     assert _close(g["tmj_masseter_left"], cell.iloc[0])
+
+
+@slow
+@pytest.mark.parametrize("contrast", CONTRIBUTION_CONTRASTS)
+def test_contributions_page_says_what_its_joint_model_leaves_out(contrast):
+    """Under a one-sided joint the page counts the patterns its regressions leave out as the
+    page's tooth solved again gives them, and its models are over the others; under the
+    spring, all 256 and nothing said."""
+    from jawlab.model.params import load_params
+    from jawlab.solvers import solve_teeth
+    from jawlab.solvers.result import EQ_SEVERAL
+
+    page = _page("contributions", contrast)
+    g, models = page.glue, page.tables["contributions-per-model.csv"]
+    params = load_params(None, list(rerun_pages.overrides(contrast)))
+    if params.tmj_model == "spring":
+        assert (g["joint_note"], g["regressed"]) == ("", 256)
+        assert "patterns" not in models
+        return
+    (eq,) = solve_teeth(params, [g["tooth"]], solver="kernel")
+    none = int((~eq.has_equilibrium).sum())
+    several = int((eq.equilibrium == EQ_SEVERAL).sum())
+    assert none > 0 and g["regressed"] == 256 - none == int(models.patterns.iloc[0])
+    assert (models.patterns_with_several == several).all()
+    note = g["joint_note"]
+    assert f"Of the 256 patterns, {none:,} have no static equilibrium" in note
+    assert f"which are over the other {256 - none}" in note
+    assert f"{several:,} have more than one" in note
+    assert g["regressed_words"] == f"the {256 - none} patterns with an equilibrium"
 
 
 # --- validation

@@ -22,10 +22,10 @@ COMMON_PARAMETERS = ("params_file", "overrides", "tooth", "solver", "workers", "
 #: Table 4, which MuJoCo would take minutes over; the kernel agrees with it to 0.01 N.
 SOLVER_DEFAULTS = {"joints": "kernel"}
 #: Notebooks that take any ``tmj.model``: the joint chapter sets it itself, model by model,
-#: and the peaks chapter says what a one-sided joint leaves out (the patterns without an
-#: equilibrium, the condyles it leaves free).  The others' prose was written for the
-#: spring, and some of their analyses need every pattern's equilibrium.
-JOINT_MODEL_NOTEBOOKS = ("joints", "peaks", "sensitivity")
+#: and the others say what a one-sided joint leaves out (the patterns without an
+#: equilibrium; the peaks chapter also the condyles it leaves free).  The rest's prose was
+#: written for the spring, and some of their analyses need every pattern's equilibrium.
+JOINT_MODEL_NOTEBOOKS = ("contributions", "joints", "peaks", "sensitivity")
 
 
 @dataclass(frozen=True)

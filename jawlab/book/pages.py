@@ -8,7 +8,7 @@ to ``tables/`` next to the executed notebook, for a ``{download}`` link.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -117,13 +117,15 @@ def write_table(frame, csv: str, labels: Mapping[str, str] | None = None) -> Non
 
 
 def glue_table(name: str, frame, csv: str, formats: Mapping[str, Any] | None = None,
-               labels: Mapping[str, str] | None = None, tidy=None) -> None:
+               labels: Mapping[str, str] | None = None, tidy=None,
+               right: Sequence[str] = ()) -> None:
     """Write ``frame`` to ``tables/<csv>`` and glue it as a formatted HTML table.
 
     ``formats``: column -> format spec (e.g. ``"{:.1f}"``) or function; ``labels``: column -> header
     shown on the page (the CSV keeps the machine-friendly names).  ``tidy``: the data to
     download instead of ``frame``, where the page shows a display layout of it (text
-    ranges, names on the first of several rows).
+    ranges, names on the first of several rows).  Numbers are aligned right, text left,
+    but the text columns in ``right`` (numbers shown with a mark).
     """
     from myst_nb import glue
     from pandas.api.types import is_numeric_dtype
@@ -132,7 +134,8 @@ def glue_table(name: str, frame, csv: str, formats: Mapping[str, Any] | None = N
     labels = dict(labels or {})
     shown = frame.rename(columns=labels)
     fmt = {labels.get(k, k): v for k, v in (formats or {}).items()}
-    text = [c for c in shown.columns if not is_numeric_dtype(shown[c])]
+    flush = {labels.get(k, k) for k in right}
+    text = [c for c in shown.columns if not is_numeric_dtype(shown[c]) and c not in flush]
     numbers = [c for c in shown.columns if c not in text]
     styler = (shown.style.format(fmt, na_rep="–").hide(axis="index")
               .set_properties(subset=text, **{"text-align": "left"})

@@ -158,10 +158,17 @@ def pattern_sides(pattern: str) -> dict[str, str]:
     return out
 
 
-def peaks_at(peaks: pd.DataFrame, tooth: str) -> pd.DataFrame:
+def peaks_at(peaks: pd.DataFrame, tooth: str, poses: pd.DataFrame | None = None
+             ) -> pd.DataFrame:
     """The fifteen peaks with the food at ``tooth``, and for each muscle the sides switched
-    on in the pattern that gives the peak (``pattern``: jawlab's name of that pattern)."""
+    on in the pattern that gives the peak (``pattern``: jawlab's name of that pattern).
+    ``poses`` (a joint model's :func:`~jawlab.experiments.joints.pose_table` at ``tooth``):
+    adds ``free``, the condyle the peak's equilibrium leaves out of its fossa (``none``,
+    ``left``, ``right`` or ``both``)."""
     sub = peaks[peaks["tooth"] == tooth].copy()
+    if poses is not None:
+        sub = sub.merge(poses[["location", "direction", "free"]], on=["location", "direction"],
+                        how="left", validate="one_to_one")
     sub["location"] = pd.Categorical(sub["location"], ["tooth", "tmj_left", "tmj_right"])
     sub["direction"] = pd.Categorical(sub["direction"], list(DIRECTION_ORDER))
     sub = sub.sort_values(["location", "direction"])
@@ -171,8 +178,21 @@ def peaks_at(peaks: pd.DataFrame, tooth: str) -> pd.DataFrame:
                       "direction": sub["direction"].astype(str).map(DIRECTION_LABELS).to_numpy(),
                       "force_N": sub["force_N"].to_numpy()}),
         sides,
-        pd.DataFrame({"pattern": sub["pattern"].to_numpy()}),
+        pd.DataFrame({"pattern": sub["pattern"].to_numpy(),
+                      **({} if poses is None else {"free": sub["free"].to_numpy()})}),
     ], axis=1)
+
+
+#: Table P2's mark of a peak whose equilibrium leaves a condyle free (the sides' letters,
+#: as the muscle columns write them).
+FREE_MARKS = {"none": "", "left": "L", "right": "R", "both": "L + R"}
+
+
+def peak_force_marked(at: pd.DataFrame) -> list[str]:
+    """Table P2's force column (:func:`peaks_at` with ``free``) as shown: each force to
+    0.1 N, with the free condyle's side as a superscript (HTML) where there is one."""
+    return [f"{force:.1f}" + (f"<sup>{FREE_MARKS[free]}</sup>" if FREE_MARKS[free] else "")
+            for force, free in zip(at.force_N, at.free, strict=True)]
 
 
 def peaks_tidy(peaks: pd.DataFrame, location: str, teeth: Sequence[str]) -> pd.DataFrame:

@@ -15,6 +15,7 @@ from jawlab.model.directions import DIRECTIONS, directional
 from jawlab.model.params import JawParams
 from jawlab.model.patterns import ACTUATORS, activations
 from jawlab.solvers.registry import DEFAULT_SOLVER
+from jawlab.solvers.result import EQ_SEVERAL
 
 if TYPE_CHECKING:
     from jawlab.experiments.execute import Executor
@@ -35,7 +36,8 @@ def contributions(params: JawParams, *, tooth: str = "M1", solver: str = DEFAULT
     Under a joint model other than the spring, the regressions are over the patterns that
     have an equilibrium (no longer the balanced 2^8 design: the patterns left out are those
     whose spring equilibrium pulled a condyle), and the per-model table counts them
-    (``patterns``); the spring's tables are as they were.
+    (``patterns``) and those of them with several equilibria, the first used
+    (``patterns_with_several``); the spring's tables are as they were.
     """
     tooth = params.bite_point(tooth)
     res = solve_cases([(params, tooth)], solver=solver, executor=executor,
@@ -68,4 +70,5 @@ def contributions(params: JawParams, *, tooth: str = "M1", solver: str = DEFAULT
                                                 "intercept_N", "steps"])
     if eq.equilibrium is not None:
         model_table["patterns"] = len(X)
+        model_table["patterns_with_several"] = int((eq.equilibrium == EQ_SEVERAL).sum())
     return table, model_table

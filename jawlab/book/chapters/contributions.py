@@ -6,7 +6,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from jawlab.book.chapters.joints import one_sided_note
 from jawlab.book.prose import agrees
+from jawlab.model.patterns import N_PATTERNS
 
 
 def contributions_numbers(*, models, table, checks) -> dict[str, Any]:
@@ -32,3 +34,28 @@ def contributions_numbers(*, models, table, checks) -> dict[str, Any]:
     n_hold = int(checks["holds"].sum())
     out["hold_verb"] = agrees(n_hold, "holds", "hold")
     return out
+
+
+def joint_numbers(*, models, model: str) -> dict[str, Any]:
+    """What the contributions page says of its joint model, by glue name: ``joint_note``,
+    nothing for the paper's spring (every pattern has an equilibrium: the balanced design
+    of all on/off patterns) and, for a one-sided joint, how many of the patterns have no equilibrium and
+    are left out of every regression (``regressed``: the patterns regressed over; from the
+    ``patterns`` column ``models`` then has), and what that does to a contribution's
+    meaning."""
+    if model == "spring":
+        return {"joint_note": "", "regressed": N_PATTERNS,
+                "regressed_words": f"all {N_PATTERNS} patterns"}
+    regressed = int(models.patterns.iloc[0])
+    if not (models.patterns == regressed).all():  # one solve per tooth: one set of patterns
+        raise ValueError("the regressions of one tooth were fitted over different patterns")
+    detail = (f"The design is then no longer the balanced one of all {N_PATTERNS} patterns, so "
+              "a contribution is the regression's estimate of what switching the muscle on "
+              "adds, no longer exactly the average change over the patterns.")
+    note = one_sided_note(model, cases=f"the {N_PATTERNS} patterns", none=N_PATTERNS - regressed,
+                          several=int(models.patterns_with_several.iloc[0])
+                          if "patterns_with_several" in models else 0,
+                          left_out=f"left out of every regression below, which are over the "
+                                   f"other {regressed}", detail=detail)
+    return {"joint_note": note, "regressed": regressed,
+            "regressed_words": f"the {regressed} patterns with an equilibrium"}

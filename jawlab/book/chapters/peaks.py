@@ -233,3 +233,11 @@ def _displacement_verdicts(out: dict[str, Any]) -> dict[str, Any]:
     v["disp_mostly"] = ("mostly upward" if out["disp_up_peak"] >= out["disp_forward_peak"]
                         else "more forward than upward")
     return v
+
+
+def table_p2_free_note(one_sided: bool) -> str:
+    """The sentence Table P2's caption adds for its ``free`` column (a one-sided joint's),
+    or nothing."""
+    return (" A superscript L or R on a force: the equilibrium giving that peak leaves the "
+            "left or right condyle out of its fossa, and the free condyle's force is exactly "
+            "zero." if one_sided else "")
