@@ -433,3 +433,10 @@ def test_teeth_numbers_word_what_changes_along_the_arcade():
     assert out["teeth_all_strength_elsewhere"] == "none"
     assert "smaller than the N = 2,048" in out["teeth_reference_clause"]
     assert out["teeth_all_strength_max_ST"] == pytest.approx(0.4)
+
+
+def test_a_range_that_rounds_to_zero_has_no_sign():
+    """A one-sided joint's smallest peak can be −1e-13 N: Table S4 printed "-0–139"."""
+    assert ot._range_text(-1e-13, 139.04, 0) == f"0{ot.NO_BREAK_DASH}139"
+    assert ot._range_text(-0.4, -0.6, 0) == f"0{ot.NO_BREAK_DASH}-1"
+    assert ot._fixed(-2.0, 0) == "-2" and ot._fixed(-0.04, 1) == "0.0"

@@ -84,6 +84,13 @@ def test_agreement_and_food_row_verdicts_follow_the_cells(sensitivity):
     gap = {loc: (ours["food_stiffness"].xs(loc) - ours["tmj_stiffness"].xs(loc)).abs().max()
            for loc in ("tooth", "tmj_left")}
     assert g["food_vs_tmj_tooth"] == pytest.approx(gap["tooth"])
+    # the cell the food row's largest percentage at the tooth is of, quoted with it (it
+    # quoted the row's largest difference from the paper, another cell under a one-sided
+    # joint)
+    food_tooth = c[(c.parameter == "food_stiffness") & (c.location == "tooth")]
+    top = food_tooth.loc[food_tooth.percent.idxmax()]
+    assert g["food_tooth_max"] == pytest.approx(top.percent)
+    assert (g["food_top_min_N"], g["food_top_max_N"]) == pytest.approx((top.min_N, top.max_N))
     assert ("differ more" in g["joint_clause"]) == (gap["tmj_left"] > gap["tooth"])
 
 

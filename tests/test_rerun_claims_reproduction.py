@@ -401,9 +401,10 @@ def test_contributions_page_says_what_its_joint_model_leaves_out(contrast):
     g, models = page.glue, page.tables["contributions-per-model.csv"]
     params = load_params(None, list(rerun_pages.overrides(contrast)))
     if params.tmj_model == "spring":
-        assert (g["joint_note"], g["regressed"]) == ("", 256)
+        assert (g["joint_note"], g["regressed"], g["c2_note"]) == ("", 256, "")
         assert "patterns" not in models
         return
+    assert "the intercept is the fit's value" in g["c2_note"]  # Table C2's caption
     (eq,) = solve_teeth(params, [g["tooth"]], solver="kernel")
     none = int((~eq.has_equilibrium).sum())
     several = int((eq.equilibrium == EQ_SEVERAL).sum())

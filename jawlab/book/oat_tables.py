@@ -150,8 +150,15 @@ def _signed(value: float, digits: int = 1) -> str:
 NO_BREAK_DASH = "\u2060–\u2060"  # an en dash that a browser will not break a line at
 
 
+def _fixed(value: float, digits: int) -> str:
+    """``value`` to ``digits`` decimals, a value that rounds to zero without a sign (a
+    one-sided joint's peak of −1e-13 N printed "-0")."""
+    text = f"{value:.{digits}f}"
+    return text[1:] if text.startswith("-") and float(text) == 0 else text
+
+
 def _range_text(lo: float, hi: float, digits: int) -> str:
-    return f"{lo:.{digits}f}{NO_BREAK_DASH}{hi:.{digits}f}"
+    return f"{_fixed(lo, digits)}{NO_BREAK_DASH}{_fixed(hi, digits)}"
 
 
 def _percent_text(pct: float, flag: bool) -> str:
@@ -187,7 +194,7 @@ def table4_display(comparison: pd.DataFrame, location: str) -> pd.DataFrame:
                                   _range_text(r.published_min_N, r.published_max_N, 0))
                 row["paper_percent"] = "" if best else _percent_text(
                     r.published_percent, bool(r.published_flag))
-            row["jawlab_N"] = (f"{r.min_N:.0f}" if best else _range_text(r.min_N, r.max_N, 0))
+            row["jawlab_N"] = (_fixed(r.min_N, 0) if best else _range_text(r.min_N, r.max_N, 0))
             row["jawlab_percent"] = "" if best else _percent_text(r.percent, bool(r.flag))
             if published:
                 row["difference_N"] = (_signed(r.diff_min_N) if best else

@@ -177,7 +177,8 @@ def banner_text(record: Mapping[str, Any], notebook: str | None = None, *,
              ":class: warning jawlab-rerun-banner", "",
              "This page is part of a rerun made by `jawlab notebook` with the inputs below. "
              "Every number on it comes from this rerun, also where the text speaks of the "
-             "paper's parameters.", "",
+             "paper's parameters, but the values the paper published, shown as the paper's.",
+             "",
              "| Input | This rerun | The paper's (default) |", "|:---|---:|---:|"]
     units = "Model parameters in the parameter file's units (landmarks in cm, forces in N, " \
         "stiffness in N/m)."

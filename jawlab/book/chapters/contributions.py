@@ -45,7 +45,7 @@ def joint_numbers(*, models, model: str) -> dict[str, Any]:
     meaning."""
     if model == "spring":
         return {"joint_note": "", "regressed": N_PATTERNS,
-                "regressed_words": f"all {N_PATTERNS} patterns"}
+                "regressed_words": f"all {N_PATTERNS} patterns", "c2_note": ""}
     regressed = int(models.patterns.iloc[0])
     if not (models.patterns == regressed).all():  # one solve per tooth: one set of patterns
         raise ValueError("the regressions of one tooth were fitted over different patterns")
@@ -58,4 +58,8 @@ def joint_numbers(*, models, model: str) -> dict[str, Any]:
                           left_out=f"left out of every regression below, which are over the "
                                    f"other {regressed}", detail=detail)
     return {"joint_note": note, "regressed": regressed,
-            "regressed_words": f"the {regressed} patterns with an equilibrium"}
+            "regressed_words": f"the {regressed} patterns with an equilibrium",
+            "c2_note": " Under this rerun's one-sided joint the intercept is the fit's value "
+                       "with every muscle off, not an equilibrium of gravity alone, which that "
+                       "pattern need not have; the last two columns count the patterns "
+                       "regressed over and those of them with several equilibria."}

@@ -23,7 +23,6 @@ from jawlab.book.prose import agrees, and_list, as_much_phrase, counted
 from jawlab.book.sensitivity_inputs import oat_levels
 from jawlab.model.names import (
     DIRECTION_ADJECTIVES,
-    LOCATION_SHORT,
     TABLE4_DIRECTIONS,
     in_sentence,
     output_label,
@@ -100,8 +99,6 @@ def _summary_numbers(comparison, summary) -> dict[str, Any]:
         out[f"s_{key}"] = value
     where = output_label(summary["worst_location"], summary["worst_direction"])
     out["s_worst_cell"] = f"{parameter_label(summary['worst_parameter'])}, {in_sentence(where)}"
-    out["s_excluded_dir"] = DIRECTION_ADJECTIVES[summary["excluded_direction"]]
-    out["s_excluded_loc"] = in_sentence(LOCATION_SHORT[summary["excluded_location"]])
     worst = cell(comparison, summary["worst_parameter"], summary["worst_location"],
                  summary["worst_direction"])
     out["worst_pub_min"] = worst.published_min_N
@@ -113,8 +110,8 @@ def _summary_numbers(comparison, summary) -> dict[str, Any]:
     out["agreement_clause"] = (
         "the rest are of the size one expects from two implementations of the same model "
         "solved to a tolerance" if small else
-        f"the rest, up to {summary['worst_abs_diff_N']:.1f} N outside the food-stiffness row "
-        f"and {summary['best_worst_abs_diff_N']:.1f} N at the best estimate, are more than "
+        f"the largest, up to {summary['worst_abs_diff_N']:.1f} N outside the food-stiffness "
+        f"row and {summary['best_worst_abs_diff_N']:.1f} N at the best estimate, are more than "
         f"{tol:.0f} N: they are differences between this run's model and the paper's")
     return out
 
@@ -128,6 +125,13 @@ def _stiffness_rows_numbers(comparison, params) -> dict[str, Any]:
     food = comparison[comparison.parameter == "food_stiffness"].set_index(["location", "direction"])
     tmj = comparison[comparison.parameter == "tmj_stiffness"].set_index(["location", "direction"])
     out["food_tooth_max"] = row_max_percent(comparison, "food_stiffness", "tooth")
+    # The cell that maximum is of (the sentence that quotes it names its range).
+    at_tooth = comparison[(comparison.parameter == "food_stiffness")
+                          & (comparison.location == "tooth")]
+    top = at_tooth.loc[at_tooth.percent.idxmax()]
+    out["food_top_dir"] = DIRECTION_ADJECTIVES[top.direction]
+    out["food_top_min_N"] = float(top.min_N)
+    out["food_top_max_N"] = float(top.max_N)
     out["tmj_tooth_max"] = row_max_percent(comparison, "tmj_stiffness", "tooth")
     out["food_tmj_max"] = row_max_percent(comparison, "food_stiffness", "tmj_left")
     out["food_vs_tmj_tooth"] = (food.percent - tmj.percent).loc["tooth"].abs().max()
