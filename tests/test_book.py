@@ -23,6 +23,7 @@ from jawlab.book import build as book
 from jawlab.book import execute_notebooks as execution
 from jawlab.book import notebook_params as nbparams
 from jawlab.book import notebook_rerun as nbrerun
+from jawlab.book import plotting
 from jawlab.book import tables as report
 from jawlab.cli import main
 from jawlab.experiments import stiffness as stiff
@@ -637,3 +638,28 @@ def test_table_p2_marks_each_peak_whose_equilibrium_leaves_a_condyle_free():
                                                          "3.0<sup>L + R</sup>"]
     assert [m for m, f in zip(marked, at.free, strict=True) if f == "none"] == [
         f"{v:.1f}" for v, f in zip(at.force_N, at.free, strict=True) if f == "none"]
+
+
+def test_tables_p1_p3_p4_and_figs_2_to_4_mark_the_peaks_with_a_condyle_free():
+    """A superscript on the cell, a column of the download, and a ring in the figure, for
+    the peaks whose equilibrium leaves a condyle free; nothing of it under the spring."""
+    teeth = ["I1", "M1"]
+    peaks = pd.DataFrame([(t, "tooth", d, 100.0 + i + j, "none") for i, t in enumerate(teeth)
+                          for j, d in enumerate(report.DIRECTION_ORDER)],
+                         columns=["tooth", "location", "direction", "force_N", "pattern"])
+    poses = peaks[["tooth", "location", "direction"]].assign(free="none")
+    poses.loc[(poses.tooth == "M1") & (poses.direction == "right"), "free"] = "left"
+    wide = report.peak_pivot(peaks, "tooth", teeth)
+    free = report.free_pivot(poses, "tooth", teeth)
+    shown = report.marked_pivot(wide, free)
+    assert shown.loc[1, "right"] == "105.0<sup>L</sup>" and shown.loc[0, "right"] == "104.0"
+    tidy = report.peaks_tidy(peaks, "tooth", teeth, poses)
+    assert list(tidy.free) == ["none"] * 9 + ["left"]
+    assert "free" not in report.peaks_tidy(peaks, "tooth", teeth)
+    ringed = plotting.peak_force_figure(wide, "tooth", free=free)
+    plain = plotting.peak_force_figure(wide, "tooth")
+    labels = [t.get_text() for t in ringed.axes[0].get_legend().get_texts()]
+    assert labels[-1] == "A condyle free" and len(labels) == 6
+    assert len(plain.axes[0].get_legend().get_texts()) == 5
+    (ring,) = ringed.axes[0].collections
+    assert ring.get_offsets().tolist() == [[1.0, 105.0]]

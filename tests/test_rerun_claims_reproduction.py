@@ -203,7 +203,12 @@ def test_peaks_page_numbers_are_its_tables(contrast):
     for d in ("occlusion", "protrusion", "retraction", "left", "right"):
         assert _close(g[f"sel_{d}"], _peak(every, tooth, "tooth", d))
     tidy = t["peaks-tooth.csv"]
-    assert list(tidy.columns) == ["tooth", "location", "direction", "peak_N"]
+    from jawlab.model.params import load_params
+
+    # a one-sided joint's download also says which condyle each peak leaves free
+    one_sided = load_params(None, list(rerun_pages.overrides(contrast))).tmj_model != "spring"
+    assert list(tidy.columns) == ["tooth", "location", "direction", "peak_N",
+                                  *(["free"] if one_sided else [])]
     wide = tidy.pivot(index="tooth", columns="direction", values="peak_N")
     teeth = list(dict.fromkeys(tidy.tooth))
     wide = wide.reindex(teeth)
@@ -356,7 +361,27 @@ def test_peaks_page_says_what_its_joint_model_leaves_out(contrast):
                 for p in peaks_at(every, g["tooth"]).pattern]  # Table P2's rows, in order
     assert list(at.free) == expected
     assert "none" in expected and set(expected) != {"none"}
-    assert "A superscript L or R" in g["p2_free_note"]
+    assert "A superscript L, R or L + R" in g["p2_free_note"]
+    # Tables P1, P3 and P4 (their downloads) mark the same way at every tooth, the figures
+    # ring those peaks, and the note counts them and each tooth's free equilibria.
+    everywhere = solve_teeth(params, list(params.teeth), solver=g["solver"])
+    marked = 0
+    for eq in everywhere:
+        sub = every[every.tooth == eq.tooth]
+        for loc, csv in (("tooth", "peaks-tooth.csv"), ("tmj_left", "peaks-tmj-left.csv"),
+                         ("tmj_right", "peaks-tmj-right.csv")):
+            table = page.tables[csv]
+            shown = table[(table.tooth == eq.tooth)].set_index("direction").free
+            for r in sub[sub.location == loc].itertuples():
+                k = index[r.pattern]
+                want = words[(not eq.tmj_left[k].any(), not eq.tmj_right[k].any())]
+                assert shown[r.direction] == want, (eq.tooth, loc, r.direction)
+                marked += want != "none"
+        n_free = int((eq.has_equilibrium & (~eq.tmj_left.any(axis=1)
+                                            | ~eq.tmj_right.any(axis=1))).sum())
+        assert f"{n_free} at {eq.tooth}" in g["joint_note"]
+    assert g["n_peaks_free"] == marked > 0
+    assert f"Of the 120 peaks, {marked} come from an equilibrium" in g["joint_note"]
 
 
 # --- contributions

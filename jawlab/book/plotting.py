@@ -294,11 +294,18 @@ def jaw_figure(drawing: JawDrawing, params: JawParams, *, width: float = 7.2) ->
 
 
 # ------------------------------------------------------------------ Figs 2-4: peak forces
+#: How Figs 2-4 ring a peak whose equilibrium leaves a condyle free (one-sided joints).
+FREE_RING = {"s": 190, "facecolors": "none", "edgecolors": "0.35", "linewidths": 1.0}
+
+
 def peak_force_axes(
-    wide: pd.DataFrame, ax: Axes, *, title: str | None = None, ylim: tuple | None = None
+    wide: pd.DataFrame, ax: Axes, *, title: str | None = None, ylim: tuple | None = None,
+    free: pd.DataFrame | None = None
 ) -> Axes:
     """Peak force (N) against tooth for the five directions, one line each, in the paper's
-    markers.  ``wide`` is a :func:`jawlab.book.tables.peak_pivot` table."""
+    markers.  ``wide`` is a :func:`jawlab.book.tables.peak_pivot` table; ``free`` (its
+    :func:`~jawlab.book.tables.free_pivot`, a one-sided joint's) rings the peaks whose
+    equilibrium leaves a condyle free."""
     x = np.arange(len(wide))
     for direction in DIRECTION_ORDER:
         style = dict(DIRECTION_STYLE[direction])
@@ -306,6 +313,12 @@ def peak_force_axes(
         mfc = style.pop("mfc", style["color"])
         ax.plot(x, wide[direction], label=label, markerfacecolor=mfc, markersize=7,
                 linewidth=1.6, markeredgewidth=1.3, **style)
+    if free is not None:
+        ringed = [(i, wide[d].iloc[i]) for d in DIRECTION_ORDER for i in range(len(wide))
+                  if free[d].iloc[i] not in ("none", "") and free[d].iloc[i] == free[d].iloc[i]]
+        if ringed:
+            xs, ys = zip(*ringed, strict=True)
+            ax.scatter(xs, ys, label="A condyle free", zorder=3, **FREE_RING)
     ax.set_xticks(x, wide["tooth"])
     ax.set_xlabel("Food at the left lower tooth (anterior → posterior)")
     ax.set_ylabel("Peak force (N)")
@@ -324,10 +337,12 @@ def shared_ylim(*wides: pd.DataFrame, headroom: float = 1.06) -> tuple[float, fl
     return (0.0, top * headroom)
 
 
-def peak_force_figure(wide: pd.DataFrame, location: str, *, ylim: tuple | None = None) -> Figure:
-    """One of Figs 2-4: the peak forces at ``location`` for food at each tooth."""
+def peak_force_figure(wide: pd.DataFrame, location: str, *, ylim: tuple | None = None,
+                      free: pd.DataFrame | None = None) -> Figure:
+    """One of Figs 2-4: the peak forces at ``location`` for food at each tooth (``free``:
+    as :func:`peak_force_axes`')."""
     fig, ax = plt.subplots(figsize=(7.2, 4.0), layout="constrained")
-    peak_force_axes(wide, ax, title=LOCATION_LABELS[location], ylim=ylim)
+    peak_force_axes(wide, ax, title=LOCATION_LABELS[location], ylim=ylim, free=free)
     ax.legend(title="Direction", loc="center left", bbox_to_anchor=(1.01, 0.5))
     return fig
 

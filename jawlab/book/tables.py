@@ -191,21 +191,47 @@ FREE_MARKS = {"none": "", "left": "L", "right": "R", "both": "L + R"}
 def peak_force_marked(at: pd.DataFrame) -> list[str]:
     """Table P2's force column (:func:`peaks_at` with ``free``) as shown: each force to
     0.1 N, with the free condyle's side as a superscript (HTML) where there is one."""
-    return [f"{force:.1f}" + (f"<sup>{FREE_MARKS[free]}</sup>" if FREE_MARKS[free] else "")
+    return ["–" if force != force else
+            f"{force:.1f}" + (f"<sup>{FREE_MARKS[free]}</sup>" if FREE_MARKS.get(free) else "")
             for force, free in zip(at.force_N, at.free, strict=True)]
 
 
-def peaks_tidy(peaks: pd.DataFrame, location: str, teeth: Sequence[str]) -> pd.DataFrame:
+def free_pivot(poses: pd.DataFrame, location: str, teeth: Sequence[str]) -> pd.DataFrame:
+    """Which condyle each peak's equilibrium leaves free at one location, laid out as
+    :func:`peak_pivot` (``poses``: :func:`~jawlab.experiments.joints.pose_table` rows of
+    every tooth, with a ``tooth`` column)."""
+    renamed = poses.rename(columns={"free": "force_N"})
+    return peak_pivot(renamed[["tooth", "location", "direction", "force_N"]], location, teeth)
+
+
+def marked_pivot(wide: pd.DataFrame, free: pd.DataFrame) -> pd.DataFrame:
+    """A :func:`peak_pivot` table as shown under a one-sided joint: each force to 0.1 N,
+    with the free condyle's side as a superscript where ``free`` (:func:`free_pivot`)
+    names one."""
+    out = wide.copy()
+    for d in DIRECTION_ORDER:
+        out[d] = peak_force_marked(pd.DataFrame({"force_N": wide[d], "free": free[d]}))
+    return out
+
+
+def peaks_tidy(peaks: pd.DataFrame, location: str, teeth: Sequence[str],
+               poses: pd.DataFrame | None = None) -> pd.DataFrame:
     """The peaks at one ``location`` as a download: one row per tooth and direction
     (``tooth, location, direction, peak_N``), teeth front to back, directions as the
-    tables order them; the page shows the same numbers as :func:`peak_pivot`."""
+    tables order them; the page shows the same numbers as :func:`peak_pivot`.  ``poses``
+    (as :func:`free_pivot`'s): adds ``free``, the condyle each peak's equilibrium leaves
+    free."""
     sub = peaks[peaks["location"] == location]
+    if poses is not None:
+        sub = sub.merge(poses[["tooth", "location", "direction", "free"]],
+                        on=["tooth", "location", "direction"], how="left", validate="one_to_one")
     order = {t: i for i, t in enumerate(teeth)}
     rank = {d: i for i, d in enumerate(DIRECTION_ORDER)}
     sub = sub.assign(_t=sub["tooth"].map(order), _d=sub["direction"].map(rank))
     sub = sub.sort_values(["_t", "_d"])
-    return (sub[["tooth", "location", "direction", "force_N"]]
-            .rename(columns={"force_N": "peak_N"}).reset_index(drop=True))
+    columns = ["tooth", "location", "direction", "force_N", *(["free"] if poses is not None
+                                                              else [])]
+    return sub[columns].rename(columns={"force_N": "peak_N"}).reset_index(drop=True)
 
 
 def occlusal_to_shear(peaks: pd.DataFrame) -> pd.DataFrame:

@@ -11,7 +11,7 @@ import numpy as np
 from jawlab.book import tables as report
 from jawlab.book.chapters.joints import one_sided_note
 from jawlab.book.chapters.scope import scope_words
-from jawlab.book.prose import stiffer_word
+from jawlab.book.prose import and_list, stiffer_word
 from jawlab.model.patterns import N_PATTERNS
 from jawlab.paper.scorecard import ALMOST_ALL, HALF_BAND
 
@@ -67,22 +67,35 @@ def peaks_numbers(*, peaks, wide, teeth, tooth, m1_paper_parameters, is_paper
 
 
 
-def joint_numbers(*, peaks, teeth, model: str) -> dict[str, Any]:
+def joint_numbers(*, peaks, teeth, model: str, poses=None, free_equilibria=None
+                  ) -> dict[str, Any]:
     """What the peaks page says of its joint model, by glue name: ``joint_note``, nothing
     for the paper's spring (one equilibrium every pattern, the page as the paper's) and,
     for the one-sided joint, how many of the tooth-and-pattern combinations have no
-    equilibrium (left out of every maximum) and how many several; the counts are the
-    ``patterns_without_equilibrium`` and ``patterns_with_several`` of ``peaks``."""
+    equilibrium (left out of every maximum) and how many several (the
+    ``patterns_without_equilibrium`` and ``patterns_with_several`` of ``peaks``), how many
+    of the peaks come from an equilibrium with a condyle free (``poses``: every tooth's
+    :func:`~jawlab.experiments.joints.pose_table`, with ``tooth``) and how many such
+    equilibria each tooth has (``free_equilibria``: tooth -> count)."""
     if model == "spring":
-        return {"joint_note": "", "n_without_equilibrium": 0, "n_with_several": 0}
+        return {"joint_note": "", "n_without_equilibrium": 0, "n_with_several": 0,
+                "n_peaks_free": 0}
     per_tooth = peaks.groupby("tooth", sort=False)[
         ["patterns_without_equilibrium", "patterns_with_several"]].first()
     none = int(per_tooth.patterns_without_equilibrium.sum())
     several = int(per_tooth.patterns_with_several.sum())
+    marked = int((poses.free != "none").sum())
+    counts = and_list([f"{free_equilibria[t]} at {t}" for t in teeth])
+    detail = (f"Of the {len(poses)} peaks, {marked} come from an equilibrium that leaves a "
+              "condyle out of its fossa, the jaw turning on the other condyle or on the food "
+              "(a superscript L, R or L + R in the tables, a ring in Figs 2–4); such equilibria "
+              f"number {counts}. A peak reached so is a force of the model, not necessarily "
+              "of a jaw whose condyles stay in their fossae.")
     note = one_sided_note(model, cases=f"the {N_PATTERNS * len(teeth)} combinations of tooth "
                           "and pattern", none=none, several=several,
-                          left_out="left out of every maximum below")
-    return {"joint_note": note, "n_without_equilibrium": none, "n_with_several": several}
+                          left_out="left out of every maximum below", detail=detail)
+    return {"joint_note": note, "n_without_equilibrium": none, "n_with_several": several,
+            "n_peaks_free": marked}
 
 
 def free_numbers(*, equilibria, free_patterns, free_travel_mm, free_rotation_deg, tooth
@@ -238,6 +251,6 @@ def _displacement_verdicts(out: dict[str, Any]) -> dict[str, Any]:
 def table_p2_free_note(one_sided: bool) -> str:
     """The sentence Table P2's caption adds for its ``free`` column (a one-sided joint's),
     or nothing."""
-    return (" A superscript L or R on a force: the equilibrium giving that peak leaves the "
-            "left or right condyle out of its fossa, and the free condyle's force is exactly "
-            "zero." if one_sided else "")
+    return (" A superscript L, R or L + R on a force: the equilibrium giving that peak leaves the "
+            "left condyle, the right or both out of their fossae, and a free condyle's force is "
+            "exactly zero." if one_sided else "")
