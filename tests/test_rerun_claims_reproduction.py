@@ -65,7 +65,7 @@ def test_no_typed_verdict_is_left_on_the_page(page):
 
 @pytest.mark.parametrize("page", PAGES)
 def test_every_glue_the_page_names_is_glued_by_its_code(page):
-    names = set(re.findall(r"\{glue(?::text|:figure)?\}`([A-Za-z0-9_]+)", _markdown(page)))
+    names = set(re.findall(r"\{glue(?::text|:md|:figure)?\}`([A-Za-z0-9_]+)", _markdown(page)))
     names |= set(re.findall(r"```\{glue:figure\} ([A-Za-z0-9_]+)", _markdown(page)))
     source = _code(page) + "".join(p.read_text("utf-8") for p in
                                    sorted((ROOT / "jawlab" / "book" / "chapters").glob("*.py")))

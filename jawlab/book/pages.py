@@ -57,6 +57,16 @@ def glue_value(name: str, value: Any) -> None:
         glue_number(name, value)
 
 
+class Prose(str):
+    """A glued note of one or more sentences, pasted as text of its paragraph with
+    ``{glue:md}`name``` rather than in the bold of ``{glue:text}`` (a note of several
+    lines read heavy in bold).  :func:`glue_value` glues it as any text (its text/plain
+    is the string's); the empty note pastes nothing."""
+
+    def _repr_markdown_(self) -> str:
+        return str(self)
+
+
 def glue_sci(name: str, value: float, digits: int = 2) -> None:
     """Glue a number as text in scientific notation (``1.3 × 10⁻⁴``), for
     ``{glue:text}`name```."""

@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 from jawlab.book.chapters.joints import one_sided_note
+from jawlab.book.pages import Prose
 from jawlab.book.prose import agrees
 from jawlab.model.patterns import N_PATTERNS
 
@@ -44,8 +45,8 @@ def joint_numbers(*, models, model: str) -> dict[str, Any]:
     ``patterns`` column ``models`` then has), and what that does to a contribution's
     meaning."""
     if model == "spring":
-        return {"joint_note": "", "regressed": N_PATTERNS,
-                "regressed_words": f"all {N_PATTERNS} patterns", "c2_note": ""}
+        return {"joint_note": Prose(""), "regressed": N_PATTERNS,
+                "regressed_words": f"all {N_PATTERNS} patterns", "c2_note": Prose("")}
     regressed = int(models.patterns.iloc[0])
     if not (models.patterns == regressed).all():  # one solve per tooth: one set of patterns
         raise ValueError("the regressions of one tooth were fitted over different patterns")
@@ -59,7 +60,7 @@ def joint_numbers(*, models, model: str) -> dict[str, Any]:
                                    f"other {regressed}", detail=detail)
     return {"joint_note": note, "regressed": regressed,
             "regressed_words": f"the {regressed} patterns with an equilibrium",
-            "c2_note": " Under this rerun's one-sided joint the intercept is the fit's value "
+            "c2_note": Prose(" Under this rerun's one-sided joint the intercept is the fit's value "
                        "with every muscle off, not an equilibrium of gravity alone, which that "
                        "pattern need not have; the last two columns count the patterns "
-                       "regressed over and those of them with several equilibria."}
+                       "regressed over and those of them with several equilibria.")}

@@ -9,6 +9,7 @@ from typing import Any
 
 import pandas as pd
 
+from jawlab.book.pages import Prose
 from jawlab.book.prose import and_list, counted
 from jawlab.model.names import DIRECTION_ADJECTIVES, DIRECTION_ORDER, LOCATION_SHORT
 from jawlab.model.patterns import N_PATTERNS
@@ -30,18 +31,19 @@ def model_label(model: str) -> str:
 
 
 def one_sided_note(model: str, *, cases: str, none: int, several: int, left_out: str,
-                   detail: str = "") -> str:
+                   detail: str = "") -> Prose:
     """What a page computed for the paper's spring says when its joints are one-sided:
     ``none`` of ``cases`` (words: "the 2048 combinations of tooth and pattern") have no
     static equilibrium and are ``left_out`` ("left out of every maximum below"), and
     ``several`` have more than one; ``detail``: a sentence more (may be empty)."""
-    return (f"This rerun's joints are one-sided (tmj.model {model}): a condyle pulled away "
-            f"from its fossa carries no force. Of {cases}, {none:,} have no static equilibrium "
-            "(no choice of joints pressed in and left free holds the mandible within the "
-            f"model's validity domain) and are {left_out}, and {several:,} have more than one, "
-            "of which the first is used, in the order both joints pressed in, the left alone, "
-            "the right alone, neither (the chapter on the joint and the living jaw explains "
-            f"both).{' ' + detail if detail else ''}")
+    return Prose(
+        f"This rerun's joints are one-sided (tmj.model {model}): a condyle pulled away from "
+        f"its fossa carries no force. Of {cases}, {none:,} have no static equilibrium (no "
+        "choice of joints pressed in and left free holds the mandible within the model's "
+        f"validity domain) and are {left_out}, and {several:,} have more than one, of which "
+        "the first is used, in the order both joints pressed in, the left alone, the right "
+        "alone, neither (the chapter on the joint and the living jaw explains both)."
+        f"{' ' + detail if detail else ''}")
 
 
 def outputs_phrase(pairs) -> str:

@@ -11,6 +11,7 @@ import numpy as np
 from jawlab.book import tables as report
 from jawlab.book.chapters.joints import one_sided_note
 from jawlab.book.chapters.scope import scope_words
+from jawlab.book.pages import Prose
 from jawlab.book.prose import and_list, stiffer_word
 from jawlab.model.patterns import N_PATTERNS
 from jawlab.paper.scorecard import ALMOST_ALL, HALF_BAND
@@ -78,7 +79,7 @@ def joint_numbers(*, peaks, teeth, model: str, poses=None, free_equilibria=None
     :func:`~jawlab.experiments.joints.pose_table`, with ``tooth``) and how many such
     equilibria each tooth has (``free_equilibria``: tooth -> count)."""
     if model == "spring":
-        return {"joint_note": "", "n_without_equilibrium": 0, "n_with_several": 0,
+        return {"joint_note": Prose(""), "n_without_equilibrium": 0, "n_with_several": 0,
                 "n_peaks_free": 0}
     per_tooth = peaks.groupby("tooth", sort=False)[
         ["patterns_without_equilibrium", "patterns_with_several"]].first()
@@ -109,7 +110,7 @@ def free_numbers(*, equilibria, free_patterns, free_travel_mm, free_rotation_deg
     the mandible turns then (:class:`~jawlab.experiments.displacement.DisplacementSummary`)."""
     if equilibria is None:
         return {"disp_over": "the 256 patterns", "disp_legend": "the 256 patterns",
-                "disp_free_note": ""}
+                "disp_free_note": Prose("")}
     out: dict[str, Any] = {"disp_over": "the patterns whose equilibrium seats both condyles",
                            "disp_legend": "the seated equilibria",
                            "disp_equilibria": equilibria, "disp_free_patterns": free_patterns}
@@ -122,11 +123,11 @@ def free_numbers(*, equilibria, free_patterns, free_travel_mm, free_rotation_deg
             "the section on how far the jaw moves has nothing to show; rerun with another "
             "tooth (-p tooth) or another tmj.normal")
     if free_patterns == 0:
-        out["disp_free_note"] = (f"Under this rerun's one-sided joint, every one of the "
-                                 f"{equilibria} patterns with an equilibrium with the food at "
-                                 f"{tooth} keeps both condyles in their fossae.")
+        out["disp_free_note"] = Prose(f"Under this rerun's one-sided joint, every one of the "
+                                      f"{equilibria} patterns with an equilibrium with the food "
+                                      f"at {tooth} keeps both condyles in their fossae.")
         return out
-    out["disp_free_note"] = (
+    out["disp_free_note"] = Prose(
         f"Under this rerun's one-sided joint, {free_patterns} of the {equilibria} patterns "
         f"with an equilibrium with the food at {tooth} leave a condyle out of its fossa: it "
         f"carries no force and travels up to {free_travel_mm:.1f} mm, while the mandible "
@@ -248,9 +249,9 @@ def _displacement_verdicts(out: dict[str, Any]) -> dict[str, Any]:
     return v
 
 
-def table_p2_free_note(one_sided: bool) -> str:
+def table_p2_free_note(one_sided: bool) -> Prose:
     """The sentence Table P2's caption adds for its ``free`` column (a one-sided joint's),
     or nothing."""
-    return (" A superscript L, R or L + R on a force: the equilibrium giving that peak leaves the "
-            "left condyle, the right or both out of their fossae, and a free condyle's force is "
-            "exactly zero." if one_sided else "")
+    return Prose(" A superscript L, R or L + R on a force: the equilibrium giving that peak "
+                 "leaves the left condyle, the right or both out of their fossae, and a free "
+                 "condyle's force is exactly zero." if one_sided else "")

@@ -19,6 +19,7 @@ from jawlab.book.oat_tables import (
     flagged_cells,
     stiffness_ratios,
 )
+from jawlab.book.pages import Prose
 from jawlab.book.prose import agrees, and_list, as_much_phrase, counted
 from jawlab.book.sensitivity_inputs import oat_levels
 from jawlab.model.names import (
@@ -57,7 +58,7 @@ def joint_numbers(*, peak_rows, model: str) -> dict[str, Any]:
     ``peak_rows``: :meth:`~jawlab.experiments.oat.OATResult.peak_rows`, whose count columns
     are the same on every row of a set."""
     if model == "spring":
-        return {"joint_note": "", "oat_without_equilibrium": 0, "oat_with_several": 0}
+        return {"joint_note": Prose(""), "oat_without_equilibrium": 0, "oat_with_several": 0}
     none_col, several_col = "patterns_without_equilibrium", "patterns_with_several"
     per_set = peak_rows.groupby("set")[[none_col, several_col]].first()
     none, several = int(per_set[none_col].sum()), int(per_set[several_col].sum())
