@@ -57,7 +57,8 @@ CONTRASTS: dict[str, tuple[str, ...]] = _contrasts()
 #: sets the model itself): contrast name -> (overrides, pages).
 JOINT_CONTRASTS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     # The one-sided joint: patterns without an equilibrium, condyles left free.
-    "unilateral": (('tmj.model="unilateral"',), ("contributions", "peaks", "sensitivity")),
+    "unilateral": (('tmj.model="unilateral"',), ("contributions", "model", "peaks",
+                                                 "sensitivity")),
 }
 
 

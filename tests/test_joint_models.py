@@ -263,9 +263,9 @@ def test_mujoco_dynamic_settles_only_where_the_kernel_finds_an_equilibrium(unila
                                   ["notebook", "all", "--no-html"]])
 def test_analyses_not_yet_taking_a_joint_model_refuse_it_in_one_line(argv, tmp_path, capsys):
     """Every command takes a one-sided joint but the book's chapters written for the
-    paper's spring (all but the joint, peaks, one-at-a-time and contributions chapters),
-    which refuse it before any kernel starts (exit 2), where they would have answered
-    without saying that some patterns had no equilibrium."""
+    paper's spring (all but the model, joint, peaks, one-at-a-time and contributions
+    chapters), which refuse it before any kernel starts (exit 2), where they would have
+    answered without saying that some patterns had no equilibrium."""
     from jawlab import cli
 
     status = cli.main([*argv, "--set", 'tmj.model="unilateral"', "-o", str(tmp_path / "out")])

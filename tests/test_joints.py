@@ -130,14 +130,14 @@ def test_the_comparison_runs_the_sweep_it_repeats(monkeypatch):
 
 def test_the_chapters_written_for_it_alone_take_a_joint_model_as_a_rerun_input():
     """`jawlab notebook joints --set tmj.model=...` is accepted (the chapter sets the model
-    itself, model by model), and so are `jawlab notebook peaks`, `sensitivity` and
-    `contributions` (they say what a one-sided joint leaves out); any other notebook, or
-    all, refuses it before a kernel starts."""
+    itself, model by model), and so are `jawlab notebook model`, `peaks`, `sensitivity`
+    and `contributions` (they say what a one-sided joint is and leaves out); any other
+    notebook, or all, refuses it before a kernel starts."""
     from jawlab.book import notebook_params as nbparams
     from jawlab.errors import ParameterError
 
     solvers = ("static", "dynamic", "kernel")
-    taking = ("contributions", "joints", "peaks", "sensitivity")
+    taking = ("contributions", "joints", "model", "peaks", "sensitivity")
     assert nbparams.JOINT_MODEL_NOTEBOOKS == taking
     for name in (*taking, "validation"):
         declared = nbparams.notebook_parameters(ROOT / "notebooks" / f"{name}.ipynb")

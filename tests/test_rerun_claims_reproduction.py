@@ -129,6 +129,7 @@ def _with_joint_contrasts(page: str) -> list[str]:
 #: The pages that take a joint model, also under the joint-model contrasts.
 PEAK_CONTRASTS = _with_joint_contrasts("peaks")
 CONTRIBUTION_CONTRASTS = _with_joint_contrasts("contributions")
+MODEL_CONTRASTS = _with_joint_contrasts("model")
 slow = pytest.mark.slow
 
 
@@ -159,10 +160,10 @@ def _peak(table: pd.DataFrame, tooth: str, location: str, direction: str) -> flo
 
 # --- model
 @slow
-@pytest.mark.parametrize("contrast", CONTRASTS)
+@pytest.mark.parametrize("contrast", MODEL_CONTRASTS)
 def test_model_page_words_follow_its_tables(contrast):
     from jawlab.book import tables as report
-    from jawlab.model.params import default_params
+    from jawlab.model.params import default_params, load_params
 
     page = _page("model", contrast)
     g, t = page.glue, page.tables
@@ -189,6 +190,17 @@ def test_model_page_words_follow_its_tables(contrast):
     implied = (muscles.published_max_force_N / muscles.published_pcsa_cm2).mean()
     assert _close(g["strength_ratio_paper"], g["quoted_cm2"] / implied, rel=1e-9)
     assert _close(g["strength_min"], muscles.force_per_area_N_per_cm2.min())
+    # the joint's form: said where the springs are described, and carried by the files
+    params = load_params(None, list(rerun_pages.overrides(contrast)))
+    exported = (page.notebook.parent / "model" / f"jaw-{g['tooth']}.xml").read_text("utf-8")
+    if params.tmj_model == "spring":
+        assert (g["joint_qualifier"], g["mjcf_note"]) == ("", "")
+        assert "jawlab_tmj_model" not in exported
+    else:
+        normal = ", ".join(f"{v:g}" for v in params.tmj_normal)
+        assert f"one-sided (tmj.model {params.tmj_model})" in g["joint_qualifier"]
+        assert f"normal ({normal}, in the paper's axes)" in g["joint_qualifier"]
+        assert "jawlab_tmj_model" in g["mjcf_note"] and 'name="jawlab_tmj_model"' in exported
 
 
 # --- peaks

@@ -25,7 +25,7 @@ SOLVER_DEFAULTS = {"joints": "kernel"}
 #: and the others say what a one-sided joint leaves out (the patterns without an
 #: equilibrium; the peaks chapter also the condyles it leaves free).  The rest's prose was
 #: written for the spring, and some of their analyses need every pattern's equilibrium.
-JOINT_MODEL_NOTEBOOKS = ("contributions", "joints", "peaks", "sensitivity")
+JOINT_MODEL_NOTEBOOKS = ("contributions", "joints", "model", "peaks", "sensitivity")
 
 
 @dataclass(frozen=True)

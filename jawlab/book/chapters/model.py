@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from jawlab.book.chapters.scope import paper_parameters, scope_words
+from jawlab.book.pages import Prose
 from jawlab.book.prose import agrees, and_list, stiffer_word
 
 
@@ -55,3 +56,26 @@ def model_numbers(*, params, muscles, landmarks, paper_landmarks,
         f"({', '.join(p.lower() for p in changed.parameter)}), which it gives in its Methods")
     out["params_scope"] = scope_words(paper_parameters(params))
     return out
+
+
+def joint_numbers(params) -> dict[str, Any]:
+    """What the model page says of its joint model, by glue name (pasted as text,
+    :class:`~jawlab.book.pages.Prose`): ``joint_qualifier`` ends the sentence that the
+    springs resist displacement equally in every direction (nothing for the paper's
+    spring), and ``mjcf_note`` says what the exported files carry of the joint and what
+    MuJoCo alone makes of it (nothing for the spring)."""
+    if params.tmj_model == "spring":
+        return {"joint_qualifier": Prose(""), "mjcf_note": Prose("")}
+    normal = ", ".join(f"{v:g}" for v in params.tmj_normal)
+    return {
+        "joint_qualifier": Prose(
+            f", the joint springs only while their condyle is pressed into its fossa: this build's "
+            f"joints are one-sided (tmj.model {params.tmj_model}), and a condyle pulled away "
+            f"from its fossa, against the fossa's normal ({normal}, in the paper's axes) on the left "
+            "side and its mirror image on the right, carries no force"),
+        "mjcf_note": Prose(
+            f" The files of this build name its joint model (tmj.model {params.tmj_model}) and "
+            "the fossa's normal in a custom text, `jawlab_tmj_model`; MuJoCo on its own treats "
+            "the TMJ springs as two-sided, the paper's, and jawlab's solvers apply the "
+            "one-sided law contact set by contact set."),
+    }
