@@ -31,7 +31,7 @@ def test_each_contrast_is_a_valid_change_of_the_papers_parameters():
     for _, pages in JOINT_CONTRASTS.values():  # only pages that take a joint model
         assert set(pages) <= set(JOINT_MODEL_NOTEBOOKS)
     with pytest.raises(KeyError, match="reruns only"):
-        rerun_page("model", "unilateral")
+        rerun_page("validation", "unilateral")
 
 
 @pytest.mark.slow
