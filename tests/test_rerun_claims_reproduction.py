@@ -197,9 +197,9 @@ def test_model_page_words_follow_its_tables(contrast):
         assert (g["joint_qualifier"], g["mjcf_note"]) == ("", "")
         assert "jawlab_tmj_model" not in exported
     else:
-        normal = ", ".join(f"{v:g}" for v in params.tmj_normal)
+        normal = ", ".join(f"{v:g}" for v in params.tmj_normal).replace("-", "\u2212")
         assert f"one-sided (tmj.model {params.tmj_model})" in g["joint_qualifier"]
-        assert f"normal ({normal}, in the paper's axes)" in g["joint_qualifier"]
+        assert f"normal, ({normal}) in the paper's axes" in g["joint_qualifier"]
         assert "jawlab_tmj_model" in g["mjcf_note"] and 'name="jawlab_tmj_model"' in exported
 
 

@@ -66,13 +66,13 @@ def joint_numbers(params) -> dict[str, Any]:
     MuJoCo alone makes of it (nothing for the spring)."""
     if params.tmj_model == "spring":
         return {"joint_qualifier": Prose(""), "mjcf_note": Prose("")}
-    normal = ", ".join(f"{v:g}" for v in params.tmj_normal)
+    normal = ", ".join(f"{v:g}" for v in params.tmj_normal).replace("-", "\u2212")
     return {
         "joint_qualifier": Prose(
-            f", the joint springs only while their condyle is pressed into its fossa: this build's "
-            f"joints are one-sided (tmj.model {params.tmj_model}), and a condyle pulled away "
-            f"from its fossa, against the fossa's normal ({normal}, in the paper's axes) on the left "
-            "side and its mirror image on the right, carries no force"),
+            ", the joint springs only while their condyle is pressed into its fossa: this "
+            f"build's joints are one-sided (tmj.model {params.tmj_model}), and a condyle pulled "
+            f"away from its fossa, against the fossa's normal, ({normal}) in the paper's axes "
+            "on the left side and its mirror image on the right, carries no force"),
         "mjcf_note": Prose(
             f" The files of this build name its joint model (tmj.model {params.tmj_model}) and "
             "the fossa's normal in a custom text, `jawlab_tmj_model`; MuJoCo on its own treats "
