@@ -21,6 +21,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Patch, Polygon
 
+from jawlab.book.tables import FREE_MARKS
 from jawlab.model.drawing import JawDrawing
 from jawlab.model.names import DIRECTION_ORDER, LOCATION_LABELS, muscle_label
 from jawlab.model.params import JawParams
@@ -315,7 +316,7 @@ def peak_force_axes(
                 linewidth=1.6, markeredgewidth=1.3, **style)
     if free is not None:
         ringed = [(i, wide[d].iloc[i]) for d in DIRECTION_ORDER for i in range(len(wide))
-                  if free[d].iloc[i] not in ("none", "") and free[d].iloc[i] == free[d].iloc[i]]
+                  if FREE_MARKS.get(free[d].iloc[i])]  # the tables' marks, the same rule
         if ringed:
             xs, ys = zip(*ringed, strict=True)
             ax.scatter(xs, ys, label="A condyle free", zorder=3, **FREE_RING)

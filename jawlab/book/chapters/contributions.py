@@ -54,8 +54,7 @@ def joint_numbers(*, models, model: str) -> dict[str, Any]:
               "a contribution is the regression's estimate of what switching the muscle on "
               "adds, no longer exactly the average change over the patterns.")
     note = one_sided_note(model, cases=f"the {N_PATTERNS} patterns", none=N_PATTERNS - regressed,
-                          several=int(models.patterns_with_several.iloc[0])
-                          if "patterns_with_several" in models else 0,
+                          several=int(models.patterns_with_several.iloc[0]),
                           left_out=f"left out of every regression below, which are over the "
                                    f"other {regressed}", detail=detail)
     return {"joint_note": note, "regressed": regressed,
